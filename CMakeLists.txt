@@ -38,38 +38,43 @@ endif()
 
 # ---- libwm ---------------------------------------------------------------
 add_library(wm
-  libwm/src/error.cpp
-  libwm/src/mesh.cpp
-  libwm/src/threads.cpp
-  libwm/src/format.cpp
-  libwm/src/document.cpp
-  libwm/src/io_text.cpp
-  libwm/src/io_obj.cpp
-  libwm/src/io_ply.cpp
-  libwm/src/io_off.cpp
-  libwm/src/io_stl.cpp
-  libwm/src/io_gltf.cpp
-  libwm/src/io_gltf_asset.cpp
-  libwm/src/io_gltf_draco.cpp
-  libwm/src/wmc.cpp
-  libwm/src/normalize.cpp
-  libwm/src/watermark.cpp
-  libwm/src/hierarchy.cpp
-  libwm/src/wavelet.cpp
-  libwm/src/subdivide.cpp
-  libwm/src/keymap.cpp
-  libwm/src/embed.cpp
-  libwm/src/detect.cpp
-  libwm/src/random.cpp
-  libwm/src/attack.cpp
-  libwm/src/compare.cpp
-  libwm/src/rewrite.cpp
-  libwm/src/rewrite_ply.cpp
-  libwm/src/rewrite_gltf.cpp
-  libwm/src/rewrite_attacks.cpp
-  libwm/src/rewrite_simplify.cpp
-  libwm/src/rewrite_draco.cpp
-  libwm/src/rewrite_loop.cpp
+  # core: the mesh model, errors, threads, random numbers
+  libwm/src/core/error.cpp
+  libwm/src/core/mesh.cpp
+  libwm/src/core/threads.cpp
+  libwm/src/core/random.cpp
+  # io: one reader and writer per format family, the document, the .wmc stream
+  libwm/src/io/format.cpp
+  libwm/src/io/document.cpp
+  libwm/src/io/text.cpp
+  libwm/src/io/obj.cpp
+  libwm/src/io/ply.cpp
+  libwm/src/io/ply_rewrite.cpp
+  libwm/src/io/off.cpp
+  libwm/src/io/stl.cpp
+  libwm/src/io/rewrite.cpp
+  libwm/src/io/gltf/gltf.cpp
+  libwm/src/io/gltf/asset.cpp
+  libwm/src/io/gltf/draco.cpp
+  libwm/src/io/gltf/rewrite.cpp
+  libwm/src/io/wmc.cpp
+  # method: the paper (pose, hierarchy, wavelet, keyed map, embedding, detection)
+  libwm/src/method/normalize.cpp
+  libwm/src/method/watermark.cpp
+  libwm/src/method/hierarchy.cpp
+  libwm/src/method/wavelet.cpp
+  libwm/src/method/subdivide.cpp
+  libwm/src/method/keymap.cpp
+  libwm/src/method/embed.cpp
+  libwm/src/method/detect.cpp
+  # attack: position attacks, topology attacks
+  libwm/src/attack/position.cpp
+  libwm/src/attack/topology.cpp
+  libwm/src/attack/simplify.cpp
+  libwm/src/attack/draco.cpp
+  libwm/src/attack/loop.cpp
+  # compare: distortion metrics
+  libwm/src/compare/compare.cpp
 )
 add_library(wm::wm ALIAS wm)
 target_include_directories(wm PUBLIC
@@ -83,7 +88,7 @@ target_include_directories(wm SYSTEM PRIVATE ${OpenMesh_INCLUDE_DIRS} /usr/inclu
 target_link_libraries(wm
   PUBLIC Eigen3::Eigen
   PRIVATE TBB::tbb nlohmann_json::nlohmann_json draco::draco PkgConfig::SODIUM Boost::headers)
-target_link_libraries(wm PRIVATE OpenMeshCore OpenMeshTools)  # simplify, Loop (rewrite_simplify/_loop.cpp)
+target_link_libraries(wm PRIVATE OpenMeshCore OpenMeshTools)  # simplify, Loop (attack/simplify.cpp, attack/loop.cpp)
 
 # ---- tools ---------------------------------------------------------------
 add_library(wm_cli STATIC tools/cli.cpp)

@@ -10,8 +10,8 @@
 #include <map>
 #include <sstream>
 
-#include "io_formats.hpp"
-#include "io_text.hpp"
+#include "io/formats.hpp"
+#include "io/text.hpp"
 #include "test_support.hpp"
 #include "wm/document.hpp"
 #include "wm/error.hpp"

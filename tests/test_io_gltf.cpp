@@ -1,4 +1,4 @@
-// glTF 2.0 reader and writer (libwm/src/io_gltf.cpp, docs/gltf.md).
+// glTF 2.0 reader and writer (io/gltf/gltf.cpp, docs/gltf.md).
 //
 // Every glTF asset of shared/data is read and written (same format, and gltf <-> glb), then:
 // the Khronos validator (npm gltf-validator, via tests/gltf_validate.mjs) finds no error beyond
@@ -16,8 +16,8 @@
 #include <sstream>
 #include <unordered_map>
 
-#include "io_formats.hpp"
-#include "io_gltf.hpp"
+#include "io/formats.hpp"
+#include "io/gltf/gltf.hpp"
 #include "test_support.hpp"
 #include "wm/document.hpp"
 #include "wm/error.hpp"

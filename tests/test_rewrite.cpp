@@ -14,7 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "io_gltf.hpp"
+#include "io/gltf/gltf.hpp"
 #include "test_support.hpp"
 #include "wm/attack.hpp"
 #include "wm/document.hpp"

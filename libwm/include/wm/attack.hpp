@@ -164,7 +164,7 @@ const char* attack_name(const Attack& attack);  // "noise", "taubin", …
 void validate_attack(const Attack& attack);
 AttackReport apply_attack(Mesh& mesh, const Attack& attack, const std::string& file = "");
 
-// ---- attacks that change the topology (libwm/src/rewrite_attacks.cpp) --------------------------
+// ---- attacks that change the topology (attack/topology.cpp) --------------------------
 //
 // They work on a Document (its SOURCE vertices, wm/rewrite.hpp) so that every other datum of the
 // file is rebuilt consistently, and return the Rewrite that rewrite_document writes. `positions`
@@ -183,7 +183,7 @@ AttackReport apply_attack(Mesh& mesh, const Attack& attack, const std::string& f
 //              source mesh; each new vertex is the mean of its edge's endpoints, every attribute
 //              included (design.md §2: the result is semi-regular with the input as its base).
 //              loop: OpenMesh's Subdivider::Uniform::LoopT, one level at a time, on the welded
-//              mesh (rewrite_loop.cpp); attributes interpolated with the same Loop stencils,
+//              mesh (attack/loop.cpp); attributes interpolated with the same Loop stencils,
 //              each welded vertex represented by one source copy (a glTF UV seam is closed).
 //              Faces OpenMesh refuses as non-manifold are left out (reported).
 //   simplify   quadric edge collapse (Garland–Heckbert) by OpenMesh's DecimaterT + ModQuadricT

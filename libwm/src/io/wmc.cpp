@@ -8,7 +8,7 @@
 #include <set>
 
 #include "wm/error.hpp"
-#include "wmc_io.hpp"
+#include "io/wmc_io.hpp"
 
 namespace wm {
 

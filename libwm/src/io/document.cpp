@@ -4,7 +4,7 @@
 #include <cstring>
 #include <sys/stat.h>
 
-#include "io_formats.hpp"
+#include "io/formats.hpp"
 #include "wm/error.hpp"
 
 namespace wm {

@@ -2,7 +2,7 @@
 // quantized to B bits, edgebreaker at compression level 7 like draco_encoder's default:
 // speed 3) and decoded again. A lossless integer attribute carries each point's input vertex
 // through the codec, so the decoded faces (reordered, corners possibly rotated) are mapped back
-// to the input's source vertices and origin faces (rewrite_simplify.cpp), and every other datum
+// to the input's source vertices and origin faces (attack/simplify.cpp), and every other datum
 // of the file is kept; only the positions change, to the decoded (quantized) ones.
 #include <cmath>
 #include <cstring>
@@ -14,7 +14,7 @@
 
 #include "wm/attack.hpp"
 #include "wm/error.hpp"
-#include "rewrite_parts.hpp"
+#include "attack/topology_parts.hpp"
 
 namespace wm::detail {
 

@@ -6,7 +6,7 @@
 #include <cstring>
 #include <numeric>
 
-#include "parallel.hpp"
+#include "core/parallel.hpp"
 #include "wm/error.hpp"
 #include "wm/random.hpp"
 

@@ -1,7 +1,7 @@
 // wm/rewrite.hpp for glTF and GLB (docs/attacks.md "Topology rewrite"; docs/gltf.md).
 //
-// The asset is re-read (io_gltf.hpp) and its triangle primitives enumerated exactly as the reader
-// does (io_gltf.cpp: POSITION accessors in index order give the source-vertex blocks; faces in
+// The asset is re-read (io/gltf/gltf.hpp) and its triangle primitives enumerated exactly as the reader
+// does (io/gltf/gltf.cpp: POSITION accessors in index order give the source-vertex blocks; faces in
 // primitive order, triangles that repeat a welded vertex left out). Each primitive that keeps
 // faces gets new, dense, uncompressed accessors for every attribute and morph target, and new
 // indices; a primitive left without faces is removed, and a mesh left without primitives too
@@ -14,7 +14,7 @@
 #include <map>
 #include <set>
 
-#include "io_gltf.hpp"
+#include "io/gltf/gltf.hpp"
 #include "wm/error.hpp"
 #include "wm/rewrite.hpp"
 

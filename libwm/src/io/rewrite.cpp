@@ -1,5 +1,5 @@
 // wm/rewrite.hpp: the Rewrite helpers, the dispatch, and the OBJ, OFF and STL rewriters.
-// PLY is in rewrite_ply.cpp, glTF in rewrite_gltf.cpp.
+// PLY is in io/ply_rewrite.cpp, glTF in io/gltf/rewrite.cpp.
 #include "wm/rewrite.hpp"
 
 #include <algorithm>
@@ -11,14 +11,14 @@
 #include <string>
 #include <string_view>
 
-#include "io_formats.hpp"
-#include "io_text.hpp"
+#include "io/formats.hpp"
+#include "io/text.hpp"
 #include "wm/error.hpp"
 
 namespace wm {
 
 namespace io {
-// Defined in rewrite_ply.cpp and rewrite_gltf.cpp.
+// Defined in io/ply_rewrite.cpp and io/gltf/rewrite.cpp.
 Output rewrite_ply(const Document& doc, const Rewrite& r);
 Output rewrite_gltf(const Document& doc, const Rewrite& r, const WriteOptions& options);
 std::vector<std::uint32_t> gltf_source_faces(const Document& doc);

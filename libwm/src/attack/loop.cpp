@@ -15,12 +15,12 @@
 #include <cmath>
 #include <map>
 
-#include "openmesh.hpp"  // first: it silences a false GCC warning inside OpenMesh
+#include "attack/openmesh.hpp"  // first: it silences a false GCC warning inside OpenMesh
 #include <OpenMesh/Tools/Subdivider/Uniform/LoopT.hh>
 
 #include "wm/attack.hpp"
 #include "wm/error.hpp"
-#include "rewrite_parts.hpp"
+#include "attack/topology_parts.hpp"
 
 namespace wm::detail {
 namespace {

@@ -28,7 +28,7 @@
 #include <draco/core/options.h>
 #include <draco/mesh/mesh.h>
 
-#include "io_gltf.hpp"
+#include "io/gltf/gltf.hpp"
 #include "wm/error.hpp"
 
 namespace wm::io::gltf {

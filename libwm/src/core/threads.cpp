@@ -19,7 +19,7 @@ int hardware_threads() { return tbb::info::default_concurrency(); }
 
 }  // namespace wm
 
-#include "parallel.hpp"
+#include "core/parallel.hpp"
 
 namespace wm {
 void parallel_each(std::size_t n, const std::function<void(std::size_t)>& f) { detail::parallel_for(n, f, 1); }

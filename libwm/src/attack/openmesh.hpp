@@ -1,5 +1,5 @@
-// Private: the OpenMesh mesh type of the attacks that use OpenMesh (rewrite_loop.cpp,
-// rewrite_simplify.cpp). Include it before the OpenMesh tool headers.
+// Private: the OpenMesh mesh type of the attacks that use OpenMesh (attack/loop.cpp,
+// attack/simplify.cpp). Include it before the OpenMesh tool headers.
 #pragma once
 
 // GCC 12 reports a false "may be used uninitialized" inside OpenMesh's property containers when

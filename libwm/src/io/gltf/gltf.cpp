@@ -23,8 +23,8 @@
 #include <map>
 #include <set>
 
-#include "io_formats.hpp"
-#include "io_gltf.hpp"
+#include "io/formats.hpp"
+#include "io/gltf/gltf.hpp"
 #include "wm/error.hpp"
 #include "wm/gltf.hpp"
 

@@ -5,7 +5,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "parallel.hpp"
+#include "core/parallel.hpp"
 #include "wm/error.hpp"
 
 namespace wm {

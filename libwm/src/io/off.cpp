@@ -11,8 +11,8 @@
 #include <cmath>
 #include <numeric>
 
-#include "io_formats.hpp"
-#include "io_text.hpp"
+#include "io/formats.hpp"
+#include "io/text.hpp"
 #include "wm/error.hpp"
 
 namespace wm::io {

@@ -1,5 +1,5 @@
 // Private: the topology attacks that live in their own files (they pull in OpenMesh or Draco),
-// called by topology_rewrite in rewrite_attacks.cpp. One declaration each, here.
+// called by topology_rewrite in attack/topology.cpp. One declaration each, here.
 #pragma once
 
 #include <cstdint>
@@ -9,16 +9,16 @@
 
 namespace wm::detail {
 
-// rewrite_simplify.cpp: a Rewrite from new faces over the welded vertices, each face given the
+// attack/simplify.cpp: a Rewrite from new faces over the welded vertices, each face given the
 // source copies and origin face of the input face sharing most of its corners.
 Rewrite rewrite_from_welded_faces(const Document& doc, const std::vector<std::uint32_t>& faces,
                                   const std::vector<double>& positions);
-// rewrite_simplify.cpp (OpenMesh Decimater).
+// attack/simplify.cpp (OpenMesh Decimater).
 Rewrite simplify_rewrite(const Document& doc, const std::vector<double>& positions, const SimplifyOptions& o,
                          AttackReport& rep);
-// rewrite_loop.cpp (OpenMesh LoopT).
+// attack/loop.cpp (OpenMesh LoopT).
 Rewrite loop_rewrite(const Document& doc, const std::vector<double>& positions, int levels, AttackReport& rep);
-// rewrite_draco.cpp (Draco encode and decode).
+// attack/draco.cpp (Draco encode and decode).
 Rewrite draco_rewrite(const Document& doc, const std::vector<double>& positions, const DracoOptions& o,
                       AttackReport& rep);
 

@@ -1,4 +1,4 @@
-// Private: glTF 2.0 internals shared by io_gltf.cpp, io_gltf_draco.cpp and the tests.
+// Private: glTF 2.0 internals shared by io/gltf/gltf.cpp, io/gltf/draco.cpp and the tests.
 //
 // The document is kept as its JSON text (nlohmann::ordered_json, so that member order and unknown
 // members survive) plus the bytes of every buffer; writing patches the position bytes of the
@@ -130,7 +130,7 @@ double load_component(const std::uint8_t* p, int component_type);
 // Dequantizes a raw component value of a normalized integer accessor (glTF 2.0 §3.11).
 double normalize_component(double raw, int component_type);
 
-// ---- Draco (io_gltf_draco.cpp) -------------------------------------------------------------
+// ---- Draco (io/gltf/draco.cpp) -------------------------------------------------------------
 
 struct DracoAttribute {
   std::uint32_t unique_id = 0;

@@ -1,5 +1,5 @@
 // glTF container, JSON access, URIs and accessors (the parts of io_gltf shared by the reader,
-// the writer and the tests; see io_gltf.hpp). Bounds are checked against the data present, so
+// the writer and the tests; see io/gltf/gltf.hpp). Bounds are checked against the data present, so
 // that a malformed file gives an InputError naming its place and no allocation exceeds what
 // the file can justify.
 #include <algorithm>
@@ -7,7 +7,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "io_gltf.hpp"
+#include "io/gltf/gltf.hpp"
 #include "wm/error.hpp"
 
 namespace wm::io::gltf {

@@ -6,7 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "parallel.hpp"
+#include "core/parallel.hpp"
 #include "wm/error.hpp"
 
 namespace wm {

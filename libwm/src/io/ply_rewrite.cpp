@@ -2,7 +2,7 @@
 // (every scalar property interpolated, integers rounded and clamped to their type, list
 // properties copied from the weight-dominant source) and a new face element (triangles; the face
 // element's other properties copied from the origin face). A tristrips element is folded into
-// the faces. Comments, obj_info and every other element are kept. The reader (io_ply.cpp) has
+// the faces. Comments, obj_info and every other element are kept. The reader (io/ply.cpp) has
 // already validated the document, so a mismatch here is an internal error.
 #include <charconv>
 #include <cmath>
@@ -10,8 +10,8 @@
 #include <string>
 #include <string_view>
 
-#include "io_formats.hpp"
-#include "io_text.hpp"
+#include "io/formats.hpp"
+#include "io/text.hpp"
 #include "wm/error.hpp"
 #include "wm/rewrite.hpp"
 

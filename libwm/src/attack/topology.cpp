@@ -9,7 +9,7 @@
 #include "wm/hierarchy.hpp"
 #include "wm/random.hpp"
 #include "wm/subdivide.hpp"
-#include "rewrite_parts.hpp"
+#include "attack/topology_parts.hpp"
 
 namespace wm {
 

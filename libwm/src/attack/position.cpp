@@ -5,7 +5,7 @@
 #include <cmath>
 #include <limits>
 
-#include "parallel.hpp"
+#include "core/parallel.hpp"
 #include "wm/error.hpp"
 #include "wm/random.hpp"
 

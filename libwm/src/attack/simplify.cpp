@@ -7,13 +7,13 @@
 #include <algorithm>
 #include <cmath>
 
-#include "openmesh.hpp"  // first: it silences a false GCC warning inside OpenMesh
+#include "attack/openmesh.hpp"  // first: it silences a false GCC warning inside OpenMesh
 #include <OpenMesh/Tools/Decimater/DecimaterT.hh>
 #include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
 
 #include "wm/attack.hpp"
 #include "wm/error.hpp"
-#include "rewrite_parts.hpp"
+#include "attack/topology_parts.hpp"
 
 namespace wm::detail {
 

@@ -11,7 +11,7 @@
 #include <stdexcept>
 #include <utility>
 
-#include "parallel.hpp"
+#include "core/parallel.hpp"
 #include "wm/error.hpp"
 
 namespace wm {

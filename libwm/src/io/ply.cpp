@@ -15,8 +15,8 @@
 #include <cstring>
 #include <numeric>
 
-#include "io_formats.hpp"
-#include "io_text.hpp"
+#include "io/formats.hpp"
+#include "io/text.hpp"
 #include "wm/error.hpp"
 
 namespace wm::io {

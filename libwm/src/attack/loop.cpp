@@ -32,128 +32,153 @@ void accumulate(std::map<std::uint32_t, double>& sum, const Terms& t, double w) 
 }
 Terms flatten(const std::map<std::uint32_t, double>& sum) { return Terms(sum.begin(), sum.end()); }
 
-}  // namespace
-
-Rewrite loop_rewrite(const Document& doc, const std::vector<double>& positions, int levels, AttackReport& rep) {
-  const Mesh& m = doc.mesh;
-  const std::size_t nv = m.num_vertices(), nf = m.num_faces();
-  static const bool quiet = [] {
-    omerr().disable();  // refused faces are counted in the report instead
-    return true;
-  }();
-  (void)quiet;
-  // Only referenced vertices go in: LoopT leaves an isolated vertex's new position undefined.
-  std::vector<int> om_of(nv, -1);
+// The welded mesh in OpenMesh, with the stencil of each vertex (initially itself) and the input
+// face of each OpenMesh face. Only referenced vertices go in: LoopT leaves an isolated vertex's
+// new position undefined.
+struct LoopMesh {
   OMesh om;
-  std::vector<Terms> terms;
+  std::vector<Terms> terms;           // per OpenMesh vertex: welded input vertices and weights
+  std::vector<std::uint32_t> origin;  // per OpenMesh face: the input face
+  std::size_t refused = 0;            // faces OpenMesh refused (non-manifold)
+};
+
+LoopMesh build_loop_mesh(const Mesh& m, const std::vector<double>& positions) {
+  LoopMesh lm;
+  std::vector<int> om_of(m.num_vertices(), -1);
   std::vector<OMesh::VertexHandle> vh;
   for (std::uint32_t v : m.faces)
     if (om_of[v] < 0) {
       om_of[v] = int(vh.size());
-      vh.push_back(om.add_vertex(OMesh::Point(positions[3 * v], positions[3 * v + 1], positions[3 * v + 2])));
-      terms.push_back({{v, 1.0}});
+      vh.push_back(lm.om.add_vertex(OMesh::Point(positions[3 * v], positions[3 * v + 1], positions[3 * v + 2])));
+      lm.terms.push_back({{v, 1.0}});
     }
-  std::vector<std::uint32_t> origin;  // per OpenMesh face: the input face
-  std::size_t refused = 0;
-  for (std::size_t f = 0; f < nf; ++f) {
-    auto fh = om.add_face(vh[std::size_t(om_of[m.faces[3 * f]])], vh[std::size_t(om_of[m.faces[3 * f + 1]])],
-                          vh[std::size_t(om_of[m.faces[3 * f + 2]])]);
-    if (fh.is_valid()) origin.push_back(std::uint32_t(f));
-    else ++refused;
+  for (std::size_t f = 0; f < m.num_faces(); ++f) {
+    auto fh = lm.om.add_face(vh[std::size_t(om_of[m.faces[3 * f]])], vh[std::size_t(om_of[m.faces[3 * f + 1]])],
+                             vh[std::size_t(om_of[m.faces[3 * f + 2]])]);
+    if (fh.is_valid()) lm.origin.push_back(std::uint32_t(f));
+    else ++lm.refused;
   }
-  double scale = 0;
-  for (double x : positions) scale = std::max(scale, std::fabs(x));
+  return lm;
+}
 
-  for (int level = 0; level < levels; ++level) {
-    const std::size_t n = om.n_vertices(), ne = om.n_edges(), nfl = om.n_faces();
-    std::size_t max_valence = 0;
-    for (auto v : om.vertices()) max_valence = std::max<std::size_t>(max_valence, om.valence(v));
-    // Weights of the even vertices and of the edge vertices, by LoopT's rules.
-    std::vector<Terms> fresh(n + ne);
-    for (auto v : om.vertices()) {
-      std::map<std::uint32_t, double> sum;
-      if (om.is_boundary(v)) {
-        auto heh = om.halfedge_handle(v);
-        if (!heh.is_valid()) {
-          fresh[std::size_t(v.idx())] = terms[std::size_t(v.idx())];  // isolated: no face uses it
-          continue;
-        }
-        auto prev = om.prev_halfedge_handle(heh);
-        accumulate(sum, terms[std::size_t(v.idx())], 6.0 / 8.0);
-        accumulate(sum, terms[std::size_t(om.to_vertex_handle(heh).idx())], 1.0 / 8.0);
-        accumulate(sum, terms[std::size_t(om.from_vertex_handle(prev).idx())], 1.0 / 8.0);
-      } else {
-        const double k = double(om.valence(v));
-        const double t = 3.0 + 2.0 * std::cos(2.0 * M_PI * (1.0 / k));
-        const double alpha = (40.0 - t * t) / 64.0;
-        accumulate(sum, terms[std::size_t(v.idx())], 1.0 - alpha);
-        for (auto u : om.vv_range(v)) accumulate(sum, terms[std::size_t(u.idx())], (1.0 / k) * alpha);
+// The stencils of the next level by LoopT's rules: even vertices first (index v), then the edge
+// vertices (index n + e).
+std::vector<Terms> next_stencils(const OMesh& om, const std::vector<Terms>& terms) {
+  const std::size_t n = om.n_vertices();
+  std::vector<Terms> fresh(n + om.n_edges());
+  for (auto v : om.vertices()) {
+    std::map<std::uint32_t, double> sum;
+    if (om.is_boundary(v)) {
+      auto heh = om.halfedge_handle(v);
+      if (!heh.is_valid()) {
+        fresh[std::size_t(v.idx())] = terms[std::size_t(v.idx())];  // isolated: no face uses it
+        continue;
       }
-      fresh[std::size_t(v.idx())] = flatten(sum);
+      auto prev = om.prev_halfedge_handle(heh);
+      accumulate(sum, terms[std::size_t(v.idx())], 6.0 / 8.0);
+      accumulate(sum, terms[std::size_t(om.to_vertex_handle(heh).idx())], 1.0 / 8.0);
+      accumulate(sum, terms[std::size_t(om.from_vertex_handle(prev).idx())], 1.0 / 8.0);
+    } else {
+      const double k = double(om.valence(v));
+      const double t = 3.0 + 2.0 * std::cos(2.0 * M_PI * (1.0 / k));
+      const double alpha = (40.0 - t * t) / 64.0;
+      accumulate(sum, terms[std::size_t(v.idx())], 1.0 - alpha);
+      for (auto u : om.vv_range(v)) accumulate(sum, terms[std::size_t(u.idx())], (1.0 / k) * alpha);
     }
-    for (auto e : om.edges()) {
-      std::map<std::uint32_t, double> sum;
-      auto h0 = om.halfedge_handle(e, 0), h1 = om.halfedge_handle(e, 1);
-      const std::size_t a = std::size_t(om.to_vertex_handle(h0).idx()), b = std::size_t(om.to_vertex_handle(h1).idx());
-      if (om.is_boundary(e)) {
-        accumulate(sum, terms[a], 0.5);
-        accumulate(sum, terms[b], 0.5);
-      } else {
-        accumulate(sum, terms[a], 3.0 / 8.0);
-        accumulate(sum, terms[b], 3.0 / 8.0);
-        accumulate(sum, terms[std::size_t(om.to_vertex_handle(om.next_halfedge_handle(h0)).idx())], 1.0 / 8.0);
-        accumulate(sum, terms[std::size_t(om.to_vertex_handle(om.next_halfedge_handle(h1)).idx())], 1.0 / 8.0);
-      }
-      fresh[n + std::size_t(e.idx())] = flatten(sum);
-    }
-    OpenMesh::Subdivider::Uniform::LoopT<OMesh> loop;
-    loop.init_weights(max_valence + 1);  // LoopT's table has 50 entries by default
-    loop.attach(om);
-    loop(1);
-    loop.detach();
-    if (om.n_vertices() != n + ne || om.n_faces() != 4 * nfl)
-      throw Error(doc.name, "", "internal: Loop subdivision gave an unexpected mesh");
-    // The weights must give OpenMesh's positions.
-    for (auto v : om.vertices()) {
-      const Terms& t = fresh[std::size_t(v.idx())];
-      double p[3] = {0, 0, 0};
-      for (const auto& [w, x] : t)
-        for (std::size_t k = 0; k < 3; ++k) p[k] += x * positions[3 * std::size_t(w) + k];
-      const auto q = om.point(v);
-      for (int k = 0; k < 3; ++k)
-        if (std::fabs(p[k] - q[k]) > 1e-9 * std::max(1.0, scale))
-          throw Error(doc.name, "", "internal: Loop weights do not reproduce OpenMesh's positions");
-    }
-    terms = std::move(fresh);
-    origin.resize(4 * nfl);
-    for (std::size_t i = 0; i < nfl; ++i)
-      for (std::size_t j = 0; j < 3; ++j) origin[nfl + 3 * i + j] = origin[i];
+    fresh[std::size_t(v.idx())] = flatten(sum);
   }
+  for (auto e : om.edges()) {
+    std::map<std::uint32_t, double> sum;
+    auto h0 = om.halfedge_handle(e, 0), h1 = om.halfedge_handle(e, 1);
+    const std::size_t a = std::size_t(om.to_vertex_handle(h0).idx()), b = std::size_t(om.to_vertex_handle(h1).idx());
+    if (om.is_boundary(e)) {
+      accumulate(sum, terms[a], 0.5);
+      accumulate(sum, terms[b], 0.5);
+    } else {
+      accumulate(sum, terms[a], 3.0 / 8.0);
+      accumulate(sum, terms[b], 3.0 / 8.0);
+      accumulate(sum, terms[std::size_t(om.to_vertex_handle(om.next_halfedge_handle(h0)).idx())], 1.0 / 8.0);
+      accumulate(sum, terms[std::size_t(om.to_vertex_handle(om.next_halfedge_handle(h1)).idx())], 1.0 / 8.0);
+    }
+    fresh[n + std::size_t(e.idx())] = flatten(sum);
+  }
+  return fresh;
+}
 
-  // Welded vertex -> one source copy, the first that a face uses.
+// One level of LoopT; the stencils must reproduce OpenMesh's positions, so that a change in
+// OpenMesh's numbering cannot go unnoticed.
+void subdivide_once(LoopMesh& lm, const std::vector<double>& positions, double scale, const std::string& file) {
+  OMesh& om = lm.om;
+  const std::size_t n = om.n_vertices(), ne = om.n_edges(), nfl = om.n_faces();
+  std::size_t max_valence = 0;
+  for (auto v : om.vertices()) max_valence = std::max<std::size_t>(max_valence, om.valence(v));
+  std::vector<Terms> fresh = next_stencils(om, lm.terms);
+  OpenMesh::Subdivider::Uniform::LoopT<OMesh> loop;
+  loop.init_weights(max_valence + 1);  // LoopT's table has 50 entries by default
+  loop.attach(om);
+  loop(1);
+  loop.detach();
+  if (om.n_vertices() != n + ne || om.n_faces() != 4 * nfl)
+    throw Error(file, "", "internal: Loop subdivision gave an unexpected mesh");
+  for (auto v : om.vertices()) {
+    const Terms& t = fresh[std::size_t(v.idx())];
+    double p[3] = {0, 0, 0};
+    for (const auto& [w, x] : t)
+      for (std::size_t k = 0; k < 3; ++k) p[k] += x * positions[3 * std::size_t(w) + k];
+    const auto q = om.point(v);
+    for (int k = 0; k < 3; ++k)
+      if (std::fabs(p[k] - q[k]) > 1e-9 * std::max(1.0, scale))
+        throw Error(file, "", "internal: Loop weights do not reproduce OpenMesh's positions");
+  }
+  lm.terms = std::move(fresh);
+  lm.origin.resize(4 * nfl);
+  for (std::size_t i = 0; i < nfl; ++i)
+    for (std::size_t j = 0; j < 3; ++j) lm.origin[nfl + 3 * i + j] = lm.origin[i];
+}
+
+// The subdivided mesh as a Rewrite: each welded vertex represented by one source copy, the first
+// that a face uses.
+Rewrite loop_to_rewrite(const Document& doc, const LoopMesh& lm) {
+  const Mesh& m = doc.mesh;
   const std::vector<std::uint32_t> sf = source_faces(doc);
-  std::vector<std::uint32_t> copy(nv, 0xFFFFFFFFu);
+  std::vector<std::uint32_t> copy(m.num_vertices(), 0xFFFFFFFFu);
   for (std::size_t i = 0; i < sf.size(); ++i)
     if (copy[m.faces[i]] == 0xFFFFFFFFu) copy[m.faces[i]] = sf[i];
   Rewrite r;
-  std::vector<std::uint32_t> new_of(om.n_vertices(), 0xFFFFFFFFu);
-  for (auto fh : om.faces()) {
+  std::vector<std::uint32_t> new_of(lm.om.n_vertices(), 0xFFFFFFFFu);
+  for (auto fh : lm.om.faces()) {
     std::uint32_t c[3];
     int q = 0;
-    for (auto v : om.fv_range(fh)) {
+    for (auto v : lm.om.fv_range(fh)) {
       const std::size_t i = std::size_t(v.idx());
       if (new_of[i] == 0xFFFFFFFFu) {
         std::map<std::uint32_t, double> sum;
-        for (const auto& [w, x] : terms[i]) sum[copy[w]] += x;
-        const auto p = om.point(v);
+        for (const auto& [w, x] : lm.terms[i]) sum[copy[w]] += x;
+        const auto p = lm.om.point(v);
         const double xyz[3] = {p[0], p[1], p[2]};
         new_of[i] = r.add_vertex(flatten(sum), xyz);
       }
       c[q++] = new_of[i];
     }
-    r.add_face(c[0], c[1], c[2], origin[std::size_t(fh.idx())]);
+    r.add_face(c[0], c[1], c[2], lm.origin[std::size_t(fh.idx())]);
   }
-  rep.integers = {{"levels", std::uint64_t(levels)}, {"nonmanifold_faces_left_out", refused}};
+  return r;
+}
+
+}  // namespace
+
+Rewrite loop_rewrite(const Document& doc, const std::vector<double>& positions, int levels, AttackReport& rep) {
+  static const bool quiet = [] {
+    omerr().disable();  // refused faces are counted in the report instead
+    return true;
+  }();
+  (void)quiet;
+  LoopMesh lm = build_loop_mesh(doc.mesh, positions);
+  double scale = 0;
+  for (double x : positions) scale = std::max(scale, std::fabs(x));
+  for (int level = 0; level < levels; ++level) subdivide_once(lm, positions, scale, doc.name);
+  Rewrite r = loop_to_rewrite(doc, lm);
+  rep.integers = {{"levels", std::uint64_t(levels)}, {"nonmanifold_faces_left_out", lm.refused}};
   rep.words = {{"scheme", "loop"}};
   return r;
 }

@@ -441,238 +441,282 @@ const HierarchyChoice* find_choice(const HierarchyOptions& o, int step, std::uin
   return nullptr;
 }
 
-StepResult invert_one_level(const Work& w, Topology topo, Crawler& crawler, const std::vector<double>& P,
-                            const HierarchyOptions& opt, int step) {
-  StepResult res;
-  const std::uint32_t nf = u32(w.faces.size() / 3);
-  res.report.faces = nf;
-  if (!topo.error.empty()) {
-    res.reason = topo.error;
-    return res;
-  }
-  const std::uint32_t* F = w.faces.data();
+// Faces grouped by component (component numbers are carried from the input): the faces of
+// component c are faces[start[c] .. start[c + 1]).
+struct ComponentFaces {
+  std::vector<std::uint32_t> start, faces;
+  std::uint32_t count() const { return u32(start.size() - 1); }
+};
 
-  // Faces per component (component numbers are carried from the input).
+ComponentFaces faces_by_component(const Work& w) {
+  const std::uint32_t nf = u32(w.faces.size() / 3);
   std::uint32_t ncomp = 0;
   for (std::uint32_t c : w.comp) ncomp = std::max(ncomp, c + 1);
-  std::vector<std::uint32_t> cstart(std::size_t(ncomp) + 1, 0), cfaces(nf);
-  for (std::uint32_t f = 0; f < nf; ++f) ++cstart[w.comp[f] + 1];
-  for (std::uint32_t c = 0; c < ncomp; ++c) cstart[c + 1] += cstart[c];
-  {
-    std::vector<std::uint32_t> fill(cstart.begin(), cstart.end() - 1);
-    for (std::uint32_t f = 0; f < nf; ++f) cfaces[fill[w.comp[f]]++] = f;
-  }
-  std::vector<std::uint32_t> vstamp(w.nv, kNone);
-  std::vector<std::uint32_t> dist;       // relaxed: BFS distance of faces from the boundary
-  std::vector<std::uint32_t> explained;  // relaxed: component whose kept labeling explains the face
-  crawler.bind(w, topo);
+  ComponentFaces g;
+  g.start.assign(std::size_t(ncomp) + 1, 0);
+  g.faces.resize(nf);
+  for (std::uint32_t f = 0; f < nf; ++f) ++g.start[w.comp[f] + 1];
+  for (std::uint32_t c = 0; c < ncomp; ++c) g.start[c + 1] += g.start[c];
+  std::vector<std::uint32_t> fill(g.start.begin(), g.start.end() - 1);
+  for (std::uint32_t f = 0; f < nf; ++f) g.faces[fill[w.comp[f]]++] = f;
+  return g;
+}
 
-  std::vector<ComponentResult> comps;
-  for (std::uint32_t c = 0; c < ncomp; ++c) {
-    const std::uint32_t* cf = cfaces.data() + cstart[c];
-    const std::uint32_t cn = cstart[c + 1] - cstart[c];
-    if (cn == 0) continue;  // dropped at a finer level
-    ComponentResult cr;
-    cr.report.component = c;
-    cr.report.faces = cn;
-    std::uint32_t cnv = 0;
-    for (std::uint32_t i = 0; i < cn; ++i)
-      for (int k = 0; k < 3; ++k) {
-        const std::uint32_t x = F[3 * cf[i] + k];
-        if (vstamp[x] != c) {
-          vstamp[x] = c;
-          ++cnv;
-        }
-      }
-    auto finish = [&](std::string why) {
-      cr.ok = false;
-      cr.reason = std::move(why);
-      cr.report.kept = false;
-      cr.report.note = cr.reason;
-      comps.push_back(std::move(cr));
-    };
-    if (!opt.relaxed && cn % 4 != 0) {
-      finish("face count " + str(cn) + " is not divisible by 4");
-      break;
-    }
-    // Fact 2: two vertices that must be even cannot be adjacent.
-    std::string adjacent;
-    std::uint32_t extraordinary_face = kNone, extraordinary_corner = 0;
-    for (std::uint32_t i = 0; i < cn && adjacent.empty(); ++i)
-      for (std::uint32_t k = 0; k < 3; ++k) {
-        const std::uint32_t a = F[3 * cf[i] + k], b = F[3 * cf[i] + (k + 1) % 3];
-        const bool ea = !crawler.may_be_odd(a), eb = !crawler.may_be_odd(b);
-        if (ea && extraordinary_face == kNone) {
-          extraordinary_face = cf[i];
-          extraordinary_corner = k;
-        }
-        if (ea && eb) {
-          adjacent = "vertices " + str(std::min(w.orig[a], w.orig[b])) + " and " + str(std::max(w.orig[a], w.orig[b])) +
-                     " are both extraordinary and adjacent";
-          break;
-        }
-      }
-    if (!adjacent.empty()) {
-      finish(adjacent);
-      if (!opt.relaxed) break;
-      continue;
-    }
-    // Seeds.
-    std::vector<std::uint32_t> seeds;
-    if (!opt.relaxed && extraordinary_face != kNone) {
-      // An extraordinary vertex x is even, so a face (x, a, b) is a corner face and the face
-      // across (a, b) is central: one crawl decides, and the labeling is unique.
-      const std::uint32_t t = topo.twin[3 * extraordinary_face + (extraordinary_corner + 1) % 3];
-      if (t == kNone) {
-        finish("vertex " + str(w.orig[F[3 * extraordinary_face + extraordinary_corner]]) +
-               " is extraordinary but the edge opposite it in a face is on the boundary");
-        break;
-      }
-      seeds.push_back(t / 3);
-    } else {
-      std::uint32_t f0 = cf[0];
-      if (opt.relaxed) {
-        // The face farthest from the boundary (BFS over faces), ties broken geometrically.
-        if (dist.empty()) dist.assign(nf, kNone);
-        std::vector<std::uint32_t> queue;
-        for (std::uint32_t i = 0; i < cn; ++i) {
-          const std::uint32_t f = cf[i];
-          if (topo.twin[3 * f] == kNone || topo.twin[3 * f + 1] == kNone || topo.twin[3 * f + 2] == kNone) {
-            dist[f] = 0;
-            queue.push_back(f);
-          }
-        }
-        for (std::size_t qi = 0; qi < queue.size(); ++qi) {
-          const std::uint32_t f = queue[qi];
-          for (int k = 0; k < 3; ++k) {
-            const std::uint32_t t = topo.twin[3 * f + k];
-            if (t != kNone && dist[t / 3] == kNone) {
-              dist[t / 3] = dist[f] + 1;
-              queue.push_back(t / 3);
-            }
-          }
-        }
-        std::array<double, 9> best_key{};
-        for (std::uint32_t i = 0; i < cn; ++i) {
-          const std::uint32_t f = cf[i];
-          if (i == 0 || dist[f] > dist[f0] || (dist[f] == dist[f0] && face_key(w, f, P) < best_key)) {
-            f0 = f;
-            best_key = face_key(w, f, P);
-          }
-        }
-      }
-      seeds.push_back(f0);
-      for (int k = 0; k < 3; ++k)
-        if (topo.twin[3 * f0 + k] != kNone) seeds.push_back(topo.twin[3 * f0 + k] / 3);
-    }
-    std::vector<Hypothesis> cands;
-    std::string first_reason;
-    for (std::uint32_t s : seeds) {
-      bool known = false;  // a seed that is central in a valid labeling would give it again
-      for (const Hypothesis& h : cands)
-        known = known || std::find(h.central.begin(), h.central.end(), s) != h.central.end();
-      if (known) continue;
-      Hypothesis h = crawler.crawl(s, cn, cnv);
-      if (!h.valid) {
-        if (first_reason.empty()) first_reason = h.reason;
-        continue;
-      }
-      cands.push_back(std::move(h));
-    }
-    if (cands.empty()) {
-      finish(seeds.size() == 1 ? first_reason : "no seed face yields a valid 1-to-4 split (" + first_reason + ")");
-      if (!opt.relaxed) break;
-      continue;
-    }
-    if (opt.relaxed) {
-      // A labeling that makes a must-be-even vertex even is the only one of its region with that
-      // vertex even (the strict single-seed argument); one that does not is confirmed by
-      // nothing: a cropped regular region (or a base mesh that is no split at all) admits one
-      // locally. Prefer anchored labelings; keep an unanchored one only if the energy decides
-      // between several (below).
-      const std::size_t anchored =
-          std::size_t(std::count_if(cands.begin(), cands.end(), [](const Hypothesis& x) { return x.anchored; }));
-      if (anchored > 0 && anchored < cands.size())
-        cands.erase(std::remove_if(cands.begin(), cands.end(), [](const Hypothesis& x) { return !x.anchored; }),
-                    cands.end());
-      if (anchored == 0 && cands.size() == 1 && !find_choice(opt, step, c)) {
-        cr.report.candidates = 1;
-        finish("the only consistent labeling has no vertex that must be even, so nothing confirms it");
-        continue;
-      }
-    }
-    cr.report.candidates = u32(cands.size());
-    const std::vector<std::size_t> order = rank_candidates(cands, w, P);
-    if (cands.size() > 1)
-      for (std::size_t i : order) cr.report.energies.push_back(cands[i].mean_energy);
-    std::size_t pick = 0;
-    const HierarchyChoice* choice = find_choice(opt, step, c);
-    if (choice) {
-      if (choice->candidate >= cands.size())
-        throw UsageError("hierarchy choice: component " + str(c) + " at step " + str(step) + " has " +
-                         str(cands.size()) + " candidate(s), not " + str(choice->candidate + 1));
-      pick = choice->candidate;
-    }
-    cr.report.chosen = u32(pick);
-    const double cov = 4.0 * double(cands[order[pick]].central.size()) / double(cn);
-    if (cands.size() > 1)
-      cr.report.note = "ambiguous: " + str(cands.size()) + " valid labelings, candidate " + str(pick) +
-                       " taken (mean wavelet energies of the best two: " + fmt(cr.report.energies[0]) + ", " +
-                       fmt(cr.report.energies[1]) + ")";
-    if (opt.relaxed && !choice && cands.size() > 1 &&
-        !(cr.report.energies[0] <= opt.ambiguity_ratio * cr.report.energies[1])) {
-      finish(str(cands.size()) + " valid labelings whose mean wavelet energies (" + fmt(cr.report.energies[0]) + ", " +
-             fmt(cr.report.energies[1]) + ") are too close to choose");
-      continue;
-    }
-    if (opt.relaxed && cov < opt.min_coverage) {
-      finish("the labeling explains only " + fmt(100.0 * cov) + " % of the faces");
-      continue;
-    }
-    if (opt.relaxed && cands[order[pick]].odd.size() < opt.min_odd) {
-      finish("the labeling gives only " + str(cands[order[pick]].odd.size()) + " coefficients (min_odd = " +
-             str(opt.min_odd) + ")");
-      continue;
-    }
-    if (opt.relaxed) {
-      // In a cropped split, a face left unexplained belongs to a coarse triangle that lost one of
-      // its four faces, so it has a vertex on the boundary. An unexplained face away from the
-      // boundary means the labeling is not the restriction of a split (or the crawl could not
-      // reach part of the component): leave the component out rather than guess.
-      const Hypothesis& h = cands[order[pick]];
-      if (explained.empty()) explained.assign(nf, kNone);
-      for (std::uint32_t f : h.central) {
-        explained[f] = c;
-        for (int k = 0; k < 3; ++k) explained[topo.twin[3 * f + k] / 3] = c;
-      }
-      std::string gap;
-      for (std::uint32_t i = 0; i < cn && gap.empty(); ++i) {
-        const std::uint32_t f = cf[i];
-        if (explained[f] == c) continue;
-        bool touches = false;
-        for (int k = 0; k < 3; ++k) touches = touches || !(topo.fan[F[3 * f + k]] & kClosedSingle);
-        if (!touches)
-          gap = "face (" + str(w.orig[F[3 * f]]) + ", " + str(w.orig[F[3 * f + 1]]) + ", " + str(w.orig[F[3 * f + 2]]) +
-                ") is unexplained although it does not touch the boundary";
-      }
-      if (!gap.empty()) {
-        finish(gap);
-        continue;
-      }
-    }
-    cr.ok = true;
-    cr.chosen = std::move(cands[order[pick]]);
-    cr.report.covered_faces = u32(4 * cr.chosen.central.size());
-    comps.push_back(std::move(cr));
-  }
+// One component of one level, as the policies see it, with the scratch arrays of the level.
+struct ComponentTask {
+  const Work& w;
+  const Topology& topo;
+  const std::vector<double>& P;
+  const HierarchyOptions& opt;
+  int step;
+  std::uint32_t c;           // component number
+  const std::uint32_t* cf;   // its faces
+  std::uint32_t cn;          // how many
+  std::uint32_t cnv;         // its vertices
+  std::vector<std::uint32_t>& dist;       // relaxed: BFS distance of faces from the boundary
+  std::vector<std::uint32_t>& explained;  // relaxed: component whose kept labeling explains the face
+};
 
+std::uint32_t count_component_vertices(const Work& w, const std::uint32_t* cf, std::uint32_t cn, std::uint32_t c,
+                                       std::vector<std::uint32_t>& vstamp) {
+  std::uint32_t cnv = 0;
+  for (std::uint32_t i = 0; i < cn; ++i)
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t x = w.faces[3 * std::size_t(cf[i]) + k];
+      if (vstamp[x] != c) {
+        vstamp[x] = c;
+        ++cnv;
+      }
+    }
+  return cnv;
+}
+
+ComponentResult failed(ComponentResult cr, std::string why) {
+  cr.ok = false;
+  cr.reason = std::move(why);
+  cr.report.kept = false;
+  cr.report.note = cr.reason;
+  return cr;
+}
+
+// Fact 2: two vertices that must be even cannot be adjacent. Returns the reason if two are, and
+// the first corner (face, corner) of a must-be-even vertex, if any.
+std::string adjacent_extraordinary(const ComponentTask& t, const Crawler& crawler, std::uint32_t& face,
+                                   std::uint32_t& corner) {
+  const std::uint32_t* F = t.w.faces.data();
+  face = kNone;
+  corner = 0;
+  for (std::uint32_t i = 0; i < t.cn; ++i)
+    for (std::uint32_t k = 0; k < 3; ++k) {
+      const std::uint32_t a = F[3 * t.cf[i] + k], b = F[3 * t.cf[i] + (k + 1) % 3];
+      const bool ea = !crawler.may_be_odd(a), eb = !crawler.may_be_odd(b);
+      if (ea && face == kNone) {
+        face = t.cf[i];
+        corner = k;
+      }
+      if (ea && eb)
+        return "vertices " + str(std::min(t.w.orig[a], t.w.orig[b])) + " and " +
+               str(std::max(t.w.orig[a], t.w.orig[b])) + " are both extraordinary and adjacent";
+    }
+  return {};
+}
+
+// A seed face and its three neighbours.
+std::vector<std::uint32_t> seed_and_neighbours(const Topology& topo, std::uint32_t f0) {
+  std::vector<std::uint32_t> seeds{f0};
+  for (int k = 0; k < 3; ++k)
+    if (topo.twin[3 * f0 + k] != kNone) seeds.push_back(topo.twin[3 * f0 + k] / 3);
+  return seeds;
+}
+
+// Relaxed seed: the face farthest from the boundary (BFS over faces), ties broken geometrically.
+std::uint32_t farthest_from_boundary(const ComponentTask& t) {
+  const std::vector<std::uint32_t>& twin = t.topo.twin;
+  if (t.dist.empty()) t.dist.assign(t.w.faces.size() / 3, kNone);
+  std::vector<std::uint32_t> queue;
+  for (std::uint32_t i = 0; i < t.cn; ++i) {
+    const std::uint32_t f = t.cf[i];
+    if (twin[3 * f] == kNone || twin[3 * f + 1] == kNone || twin[3 * f + 2] == kNone) {
+      t.dist[f] = 0;
+      queue.push_back(f);
+    }
+  }
+  for (std::size_t qi = 0; qi < queue.size(); ++qi) {
+    const std::uint32_t f = queue[qi];
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t g = twin[3 * f + k];
+      if (g != kNone && t.dist[g / 3] == kNone) {
+        t.dist[g / 3] = t.dist[f] + 1;
+        queue.push_back(g / 3);
+      }
+    }
+  }
+  std::uint32_t f0 = t.cf[0];
+  std::array<double, 9> best_key{};
+  for (std::uint32_t i = 0; i < t.cn; ++i) {
+    const std::uint32_t f = t.cf[i];
+    if (i == 0 || t.dist[f] > t.dist[f0] || (t.dist[f] == t.dist[f0] && face_key(t.w, f, t.P) < best_key)) {
+      f0 = f;
+      best_key = face_key(t.w, f, t.P);
+    }
+  }
+  return f0;
+}
+
+// Crawls from each seed that no earlier valid labeling already has as a central face; the
+// reason of the first failed crawl goes to first_reason.
+std::vector<Hypothesis> crawl_candidates(const ComponentTask& t, Crawler& crawler,
+                                         const std::vector<std::uint32_t>& seeds, std::string& first_reason) {
+  std::vector<Hypothesis> cands;
+  for (std::uint32_t s : seeds) {
+    bool known = false;  // a seed that is central in a valid labeling would give it again
+    for (const Hypothesis& h : cands)
+      known = known || std::find(h.central.begin(), h.central.end(), s) != h.central.end();
+    if (known) continue;
+    Hypothesis h = crawler.crawl(s, t.cn, t.cnv);
+    if (!h.valid) {
+      if (first_reason.empty()) first_reason = h.reason;
+      continue;
+    }
+    cands.push_back(std::move(h));
+  }
+  return cands;
+}
+
+std::string no_candidate_reason(const std::vector<std::uint32_t>& seeds, const std::string& first_reason) {
+  return seeds.size() == 1 ? first_reason : "no seed face yields a valid 1-to-4 split (" + first_reason + ")";
+}
+
+// Ranks the candidates (or takes the caller's choice) and fills the report; returns the index
+// in cands of the labeling taken.
+std::size_t choose_candidate(const ComponentTask& t, std::vector<Hypothesis>& cands, ComponentReport& report) {
+  report.candidates = u32(cands.size());
+  const std::vector<std::size_t> order = rank_candidates(cands, t.w, t.P);
+  if (cands.size() > 1)
+    for (std::size_t i : order) report.energies.push_back(cands[i].mean_energy);
+  std::size_t pick = 0;
+  if (const HierarchyChoice* choice = find_choice(t.opt, t.step, t.c)) {
+    if (choice->candidate >= cands.size())
+      throw UsageError("hierarchy choice: component " + str(t.c) + " at step " + str(t.step) + " has " +
+                       str(cands.size()) + " candidate(s), not " + str(choice->candidate + 1));
+    pick = choice->candidate;
+  }
+  report.chosen = u32(pick);
+  if (cands.size() > 1)
+    report.note = "ambiguous: " + str(cands.size()) + " valid labelings, candidate " + str(pick) +
+                  " taken (mean wavelet energies of the best two: " + fmt(report.energies[0]) + ", " +
+                  fmt(report.energies[1]) + ")";
+  return order[pick];
+}
+
+ComponentResult accepted(ComponentResult cr, Hypothesis h) {
+  cr.ok = true;
+  cr.chosen = std::move(h);
+  cr.report.covered_faces = u32(4 * cr.chosen.central.size());
+  return cr;
+}
+
+// Strict policy (algorithms.md §1.2): the component must be exactly a 1-to-4 split.
+ComponentResult invert_component_strict(const ComponentTask& t, Crawler& crawler, ComponentResult cr) {
+  if (t.cn % 4 != 0) return failed(std::move(cr), "face count " + str(t.cn) + " is not divisible by 4");
+  std::uint32_t ex_face = kNone, ex_corner = 0;
+  std::string adjacent = adjacent_extraordinary(t, crawler, ex_face, ex_corner);
+  if (!adjacent.empty()) return failed(std::move(cr), adjacent);
+  std::vector<std::uint32_t> seeds;
+  if (ex_face != kNone) {
+    // An extraordinary vertex x is even, so a face (x, a, b) is a corner face and the face
+    // across (a, b) is central: one crawl decides, and the labeling is unique.
+    const std::uint32_t tw = t.topo.twin[3 * ex_face + (ex_corner + 1) % 3];
+    if (tw == kNone)
+      return failed(std::move(cr), "vertex " + str(t.w.orig[t.w.faces[3 * ex_face + ex_corner]]) +
+                                       " is extraordinary but the edge opposite it in a face is on the boundary");
+    seeds.push_back(tw / 3);
+  } else {
+    seeds = seed_and_neighbours(t.topo, t.cf[0]);
+  }
+  std::string first_reason;
+  std::vector<Hypothesis> cands = crawl_candidates(t, crawler, seeds, first_reason);
+  if (cands.empty()) return failed(std::move(cr), no_candidate_reason(seeds, first_reason));
+  const std::size_t pick = choose_candidate(t, cands, cr.report);
+  return accepted(std::move(cr), std::move(cands[pick]));
+}
+
+// Relaxed: a labeling that makes a must-be-even vertex even is the only one of its region with
+// that vertex even (the strict single-seed argument); one that does not is confirmed by nothing:
+// a cropped regular region (or a base mesh that is no split at all) admits one locally. Prefer
+// anchored labelings; keep an unanchored one only if the energy decides between several.
+void prefer_anchored(std::vector<Hypothesis>& cands) {
+  const std::size_t anchored =
+      std::size_t(std::count_if(cands.begin(), cands.end(), [](const Hypothesis& x) { return x.anchored; }));
+  if (anchored > 0 && anchored < cands.size())
+    cands.erase(std::remove_if(cands.begin(), cands.end(), [](const Hypothesis& x) { return !x.anchored; }),
+                cands.end());
+}
+
+// Relaxed: in a cropped split, a face left unexplained belongs to a coarse triangle that lost one
+// of its four faces, so it has a vertex on the boundary. An unexplained face away from the
+// boundary means the labeling is not the restriction of a split (or the crawl could not reach
+// part of the component): leave the component out rather than guess. Returns the reason, if any.
+std::string unexplained_interior_face(const ComponentTask& t, const Hypothesis& h) {
+  const std::uint32_t* F = t.w.faces.data();
+  if (t.explained.empty()) t.explained.assign(t.w.faces.size() / 3, kNone);
+  for (std::uint32_t f : h.central) {
+    t.explained[f] = t.c;
+    for (int k = 0; k < 3; ++k) t.explained[t.topo.twin[3 * f + k] / 3] = t.c;
+  }
+  for (std::uint32_t i = 0; i < t.cn; ++i) {
+    const std::uint32_t f = t.cf[i];
+    if (t.explained[f] == t.c) continue;
+    bool touches = false;
+    for (int k = 0; k < 3; ++k) touches = touches || !(t.topo.fan[F[3 * f + k]] & kClosedSingle);
+    if (!touches)
+      return "face (" + str(t.w.orig[F[3 * f]]) + ", " + str(t.w.orig[F[3 * f + 1]]) + ", " +
+             str(t.w.orig[F[3 * f + 2]]) + ") is unexplained although it does not touch the boundary";
+  }
+  return {};
+}
+
+// Relaxed policy (algorithms.md §1.11): the component may be a cropped split; a labeling is kept
+// only when the evidence decides it (anchoring, energy, coverage, size, no interior gap).
+ComponentResult invert_component_relaxed(const ComponentTask& t, Crawler& crawler, ComponentResult cr) {
+  std::uint32_t ex_face = kNone, ex_corner = 0;
+  std::string adjacent = adjacent_extraordinary(t, crawler, ex_face, ex_corner);
+  if (!adjacent.empty()) return failed(std::move(cr), adjacent);
+  const std::vector<std::uint32_t> seeds = seed_and_neighbours(t.topo, farthest_from_boundary(t));
+  std::string first_reason;
+  std::vector<Hypothesis> cands = crawl_candidates(t, crawler, seeds, first_reason);
+  if (cands.empty()) return failed(std::move(cr), no_candidate_reason(seeds, first_reason));
+  prefer_anchored(cands);
+  const HierarchyChoice* choice = find_choice(t.opt, t.step, t.c);
+  if (cands.size() == 1 && !cands[0].anchored && !choice) {
+    cr.report.candidates = 1;
+    return failed(std::move(cr), "the only consistent labeling has no vertex that must be even, so nothing confirms it");
+  }
+  const std::size_t pick = choose_candidate(t, cands, cr.report);
+  const std::vector<double>& e = cr.report.energies;
+  if (!choice && cands.size() > 1 && !(e[0] <= t.opt.ambiguity_ratio * e[1]))
+    return failed(std::move(cr), str(cands.size()) + " valid labelings whose mean wavelet energies (" + fmt(e[0]) +
+                                     ", " + fmt(e[1]) + ") are too close to choose");
+  const Hypothesis& h = cands[pick];
+  const double cov = 4.0 * double(h.central.size()) / double(t.cn);
+  if (cov < t.opt.min_coverage)
+    return failed(std::move(cr), "the labeling explains only " + fmt(100.0 * cov) + " % of the faces");
+  if (h.odd.size() < t.opt.min_odd)
+    return failed(std::move(cr), "the labeling gives only " + str(h.odd.size()) + " coefficients (min_odd = " +
+                                     str(t.opt.min_odd) + ")");
+  std::string gap = unexplained_interior_face(t, h);
+  if (!gap.empty()) return failed(std::move(cr), gap);
+  return accepted(std::move(cr), std::move(cands[pick]));
+}
+
+// Strict: every component must invert (the first failure ends the step). Relaxed: at least one.
+bool level_inverts(const std::vector<ComponentResult>& comps, const HierarchyOptions& opt, StepResult& res) {
   bool any = false;
   for (const ComponentResult& cr : comps) {
     if (!cr.ok && !opt.relaxed) {
       res.reason = "component " + str(cr.report.component) + " (" + str(cr.report.faces) + " faces): " + cr.reason;
-      res.report.components.clear();
       for (const ComponentResult& x : comps) res.report.components.push_back(x.report);
-      return res;
+      return false;
     }
     any = any || cr.ok;
   }
@@ -682,11 +726,16 @@ StepResult invert_one_level(const Work& w, Topology topo, Crawler& crawler, cons
     if (!comps.empty())
       res.reason += " (component " + str(comps[0].report.component) + " (" + str(comps[0].report.faces) +
                     " faces): " + comps[0].reason + ")";
-    return res;
+    return false;
   }
+  return true;
+}
 
-  // Assemble the level: odd vertices with parents, coarse faces in the order of their central
-  // faces, and the coarse working mesh.
+// Assembles the level from the kept labelings: odd vertices with parents, coarse faces in the
+// order of their central faces, and the coarse working mesh. False (with the reason) if two
+// components would give one coarse edge two odd vertices.
+bool assemble_level(const Work& w, const std::vector<ComponentResult>& comps, Crawler& crawler, StepResult& res) {
+  const std::uint32_t nf = u32(w.faces.size() / 3);
   std::vector<std::uint32_t> coarse_of(nf, kNone);  // central face -> index of its opp triple
   std::vector<std::uint32_t> opp_all;
   std::vector<std::uint32_t> parent_of(2 * std::size_t(w.nv), kNone);  // odd vertex -> its parents (local)
@@ -721,13 +770,11 @@ StepResult invert_one_level(const Work& w, Topology topo, Crawler& crawler, cons
   }
   // A coarse edge has one odd vertex, across components too (two components touching at two
   // vertices would otherwise merge into a non-manifold coarse mesh).
-  {
-    const std::size_t dup = crawler.duplicate_pair(local_pairs);
-    if (dup != Crawler::kNoDup) {
-      res.reason = "vertices " + str(res.level.parents[2 * dup]) + " and " + str(res.level.parents[2 * dup + 1]) +
-                   " would be the parents of two odd vertices in different components";
-      return res;
-    }
+  const std::size_t dup = crawler.duplicate_pair(local_pairs);
+  if (dup != Crawler::kNoDup) {
+    res.reason = "vertices " + str(res.level.parents[2 * dup]) + " and " + str(res.level.parents[2 * dup + 1]) +
+                 " would be the parents of two odd vertices in different components";
+    return false;
   }
   std::vector<std::uint32_t> newid(w.nv, kNone);
   for (std::uint32_t x : opp_all) newid[x] = 0;
@@ -750,6 +797,40 @@ StepResult invert_one_level(const Work& w, Topology topo, Crawler& crawler, cons
     }
     cw.comp.push_back(w.comp[f]);
   }
+  return true;
+}
+
+// One step of recovery: every component inverted under the strict or the relaxed policy, then
+// the coarser level assembled.
+StepResult invert_one_level(const Work& w, Topology topo, Crawler& crawler, const std::vector<double>& P,
+                            const HierarchyOptions& opt, int step) {
+  StepResult res;
+  res.report.faces = u32(w.faces.size() / 3);
+  if (!topo.error.empty()) {
+    res.reason = topo.error;
+    return res;
+  }
+  const ComponentFaces groups = faces_by_component(w);
+  std::vector<std::uint32_t> vstamp(w.nv, kNone), dist, explained;
+  crawler.bind(w, topo);
+
+  std::vector<ComponentResult> comps;
+  for (std::uint32_t c = 0; c < groups.count(); ++c) {
+    const std::uint32_t* cf = groups.faces.data() + groups.start[c];
+    const std::uint32_t cn = groups.start[c + 1] - groups.start[c];
+    if (cn == 0) continue;  // dropped at a finer level
+    const ComponentTask task{w,  topo, P,  opt, step, c, cf, cn, count_component_vertices(w, cf, cn, c, vstamp),
+                             dist, explained};
+    ComponentResult cr;
+    cr.report.component = c;
+    cr.report.faces = cn;
+    cr = opt.relaxed ? invert_component_relaxed(task, crawler, std::move(cr))
+                     : invert_component_strict(task, crawler, std::move(cr));
+    const bool stop = !cr.ok && !opt.relaxed;
+    comps.push_back(std::move(cr));
+    if (stop) break;
+  }
+  if (!level_inverts(comps, opt, res) || !assemble_level(w, comps, crawler, res)) return res;
   res.ok = true;
   return res;
 }

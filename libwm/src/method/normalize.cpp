@@ -275,107 +275,128 @@ std::array<double, 15> triangle_moment4(const std::array<double, 3>& p, const st
   return out;
 }
 
-Pose compute_pose(const Mesh& mesh, const NormalizeOptions& options, const std::string& file) {
-  Pose pose;
-  std::uint32_t count = 0;
-  pose.component = vertex_components(mesh, &count);
-  pose.components.resize(count);
-  std::vector<Acc> acc(count);
-  const auto& P = mesh.positions;
-  const std::size_t nf = mesh.num_faces();
+namespace {
 
-  auto face_comp = [&](std::size_t f) { return pose.component[mesh.faces[3 * f]]; };
-  // Pass 1: area and area-weighted barycentre.
-  for (std::size_t f = 0; f < nf; ++f) {
-    const std::uint32_t* t = &mesh.faces[3 * f];
-    V3 p = at(P, t[0]), q = at(P, t[1]), r = at(P, t[2]);
+// The moments of one pose computation: per component accumulators, the rotation being built, and
+// the component of each face.
+struct PoseWork {
+  const Mesh& mesh;
+  const NormalizeOptions& options;
+  Pose& pose;
+  std::vector<Acc> acc;
+  std::vector<Eigen::Matrix3d> R;
+  std::uint32_t face_comp(std::size_t f) const { return pose.component[mesh.faces[3 * f]]; }
+  V3 corner(std::size_t f, int k) const { return at(mesh.positions, mesh.faces[3 * f + std::size_t(k)]); }
+};
+
+// Pass 1: area and area-weighted barycentre of each component.
+void area_and_barycentre(PoseWork& pw, const std::string& file) {
+  for (std::size_t f = 0; f < pw.mesh.num_faces(); ++f) {
+    V3 p = pw.corner(f, 0), q = pw.corner(f, 1), r = pw.corner(f, 2);
     double a = 0.5 * (q - p).cross(r - p).norm();
-    Acc& c = acc[face_comp(f)];
+    Acc& c = pw.acc[pw.face_comp(f)];
     c.area += a;
     c.first += a * (p + q + r) / 3.0;
-    pose.components[face_comp(f)].faces++;
+    pw.pose.components[pw.face_comp(f)].faces++;
   }
-  for (std::uint32_t c = 0; c < count; ++c) {
-    if (!(acc[c].area > 0))
+  for (std::uint32_t c = 0; c < pw.acc.size(); ++c) {
+    if (!(pw.acc[c].area > 0))
       throw InputError(file, "component " + std::to_string(c), "zero surface area: its pose is undefined");
-    acc[c].first /= acc[c].area;
+    pw.acc[c].first /= pw.acc[c].area;
   }
-  // Pass 2: continuous covariance about m (centred first, algorithms.md §3.1).
-  for (std::size_t f = 0; f < nf; ++f) {
-    const std::uint32_t* t = &mesh.faces[3 * f];
-    Acc& c = acc[face_comp(f)];
-    V3 p = at(P, t[0]) - c.first, q = at(P, t[1]) - c.first, r = at(P, t[2]) - c.first;
+}
+
+// Pass 2: continuous covariance about the barycentre (centred first, algorithms.md §3.1).
+void covariance(PoseWork& pw) {
+  for (std::size_t f = 0; f < pw.mesh.num_faces(); ++f) {
+    Acc& c = pw.acc[pw.face_comp(f)];
+    V3 p = pw.corner(f, 0) - c.first, q = pw.corner(f, 1) - c.first, r = pw.corner(f, 2) - c.first;
     double a = 0.5 * (q - p).cross(r - p).norm();
     V3 s = p + q + r;
     c.second += (a / 12.0) * (p * p.transpose() + q * q.transpose() + r * r.transpose() + s * s.transpose());
   }
-  std::vector<Eigen::Matrix3d> R(count);
+}
+
+// Eigen-decomposition of each covariance: axes by decreasing eigenvalue, and the clusters of
+// eigenvalues too close to tell apart. True if some component has such a cluster.
+bool principal_axes(PoseWork& pw) {
   bool any_cluster = false;
-  for (std::uint32_t c = 0; c < count; ++c) {
-    Eigen::Matrix3d C = acc[c].second / acc[c].area;
+  for (std::uint32_t c = 0; c < pw.acc.size(); ++c) {
+    Eigen::Matrix3d C = pw.acc[c].second / pw.acc[c].area;
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
-    ComponentPose& cp = pose.components[c];
+    ComponentPose& cp = pw.pose.components[c];
     for (int k = 0; k < 3; ++k) {
-      cp.eigenvalues[k] = es.eigenvalues()[2 - k];
-      R[c].row(k) = es.eigenvectors().col(2 - k).transpose();
+      cp.eigenvalues[std::size_t(k)] = es.eigenvalues()[2 - k];
+      pw.R[c].row(k) = es.eigenvectors().col(2 - k).transpose();
     }
     double l1 = std::max(cp.eigenvalues[0], 1e-300);
     for (int k = 1; k < 3; ++k) {
-      bool joined = (cp.eigenvalues[std::size_t(k - 1)] - cp.eigenvalues[std::size_t(k)]) / l1 < options.gap_tolerance;
+      bool joined = (cp.eigenvalues[std::size_t(k - 1)] - cp.eigenvalues[std::size_t(k)]) / l1 < pw.options.gap_tolerance;
       cp.cluster[std::size_t(k)] = joined ? cp.cluster[std::size_t(k - 1)] : std::uint8_t(k);
       cp.tie[std::size_t(k)] = cp.cluster[std::size_t(k)];  // provisional; split below by the quartic
       if (joined) cp.axes_unstable = any_cluster = true;
     }
   }
-  // Pass 2b, only for components with a degenerate cluster: the fourth-moment tensor in the PCA
-  // frame, then the rotation inside the cluster, and the order of its axes.
-  if (any_cluster) {
-    std::vector<Sym4> m4(count, Sym4{});
-    for (std::size_t f = 0; f < nf; ++f) {
-      const std::uint32_t* t = &mesh.faces[3 * f];
-      std::uint32_t ci = face_comp(f);
-      if (!pose.components[ci].axes_unstable) continue;
-      Acc& c = acc[ci];
-      V3 p = R[ci] * (at(P, t[0]) - c.first), q = R[ci] * (at(P, t[1]) - c.first), r = R[ci] * (at(P, t[2]) - c.first);
-      add_moment4(p, q, r, 0.5 * (q - p).cross(r - p).norm(), m4[ci]);
-    }
-    for (std::uint32_t c = 0; c < count; ++c) {
-      ComponentPose& cp = pose.components[c];
-      if (!cp.axes_unstable) continue;
-      Sym4 u = m4[c];
-      for (double& x : u) x /= acc[c].area;
-      ClusterFrame cf;
-      if (cp.cluster[2] == 0)
-        cf = refine_triple(u, options.quartic_tolerance);
-      else
-        cf = cp.cluster[1] == 0 ? refine_pair(u, 0, 1, options.quartic_tolerance)
-                                : refine_pair(u, 1, 2, options.quartic_tolerance);
-      cp.quartic_degenerate = cf.degenerate;
-      // Order inside the cluster by the fourth moment along the axis, decreasing; ties (relative
-      // difference below quartic_tolerance) are interchangeable.
-      double q4[3];
-      for (int k = 0; k < 3; ++k) q4[k] = quartic_along(u, cf.Q.row(k).transpose());
-      int order[3] = {0, 1, 2};
-      const int lo = cp.cluster[2] == 0 || cp.cluster[1] == 0 ? 0 : 1, hi = cp.cluster[2] == 2 ? 1 : 2;
-      std::stable_sort(order + lo, order + hi + 1, [&](int a, int b) { return q4[a] > q4[b]; });
-      M3 Qs;
-      for (int k = 0; k < 3; ++k) Qs.row(k) = cf.Q.row(order[k]);
-      for (int k = lo + 1; k <= hi; ++k) {
-        double x = q4[order[k - 1]], y = q4[order[k]];
-        cp.tie[std::size_t(k)] = x - y <= options.quartic_tolerance * std::max(x, y) ? cp.tie[std::size_t(k - 1)] : std::uint8_t(k);
-      }
-      R[c] = Qs * R[c];
-    }
+  return any_cluster;
+}
+
+// The rotation inside a degenerate cluster from the fourth-moment tensor u (PCA frame, per unit
+// area), and the order of its axes by decreasing fourth moment; ties (relative difference below
+// quartic_tolerance) are interchangeable.
+void refine_cluster(ComponentPose& cp, const Sym4& u, const NormalizeOptions& options, Eigen::Matrix3d& R) {
+  ClusterFrame cf;
+  if (cp.cluster[2] == 0)
+    cf = refine_triple(u, options.quartic_tolerance);
+  else
+    cf = cp.cluster[1] == 0 ? refine_pair(u, 0, 1, options.quartic_tolerance)
+                            : refine_pair(u, 1, 2, options.quartic_tolerance);
+  cp.quartic_degenerate = cf.degenerate;
+  double q4[3];
+  for (int k = 0; k < 3; ++k) q4[k] = quartic_along(u, cf.Q.row(k).transpose());
+  int order[3] = {0, 1, 2};
+  const int lo = cp.cluster[2] == 0 || cp.cluster[1] == 0 ? 0 : 1, hi = cp.cluster[2] == 2 ? 1 : 2;
+  std::stable_sort(order + lo, order + hi + 1, [&](int a, int b) { return q4[a] > q4[b]; });
+  M3 Qs;
+  for (int k = 0; k < 3; ++k) Qs.row(k) = cf.Q.row(order[k]);
+  for (int k = lo + 1; k <= hi; ++k) {
+    double x = q4[order[k - 1]], y = q4[order[k]];
+    cp.tie[std::size_t(k)] = x - y <= options.quartic_tolerance * std::max(x, y) ? cp.tie[std::size_t(k - 1)] : std::uint8_t(k);
   }
-  // Pass 3: exact third and fourth moments along each axis: ∫u³ over a triangle =
-  // (A/10)(Σu_i³ + Σ_{i≠j}u_i²u_j + u1u2u3), ∫u⁴ = (A/15)·h4(u1, u2, u3).
-  for (std::size_t f = 0; f < nf; ++f) {
-    const std::uint32_t* t = &mesh.faces[3 * f];
-    std::uint32_t ci = face_comp(f);
-    Acc& c = acc[ci];
-    V3 p = at(P, t[0]) - c.first, q = at(P, t[1]) - c.first, r = at(P, t[2]) - c.first;
+  R = Qs * R;
+}
+
+// Pass 2b, only for components with a degenerate cluster: the fourth-moment tensor in the PCA
+// frame, then each cluster refined by it.
+void refine_clusters(PoseWork& pw) {
+  const std::size_t count = pw.acc.size();
+  std::vector<Sym4> m4(count, Sym4{});
+  for (std::size_t f = 0; f < pw.mesh.num_faces(); ++f) {
+    std::uint32_t ci = pw.face_comp(f);
+    if (!pw.pose.components[ci].axes_unstable) continue;
+    const Acc& c = pw.acc[ci];
+    const Eigen::Matrix3d& R = pw.R[ci];
+    V3 p = R * (pw.corner(f, 0) - c.first), q = R * (pw.corner(f, 1) - c.first), r = R * (pw.corner(f, 2) - c.first);
+    add_moment4(p, q, r, 0.5 * (q - p).cross(r - p).norm(), m4[ci]);
+  }
+  for (std::uint32_t c = 0; c < count; ++c) {
+    ComponentPose& cp = pw.pose.components[c];
+    if (!cp.axes_unstable) continue;
+    Sym4 u = m4[c];
+    for (double& x : u) x /= pw.acc[c].area;
+    refine_cluster(cp, u, pw.options, pw.R[c]);
+  }
+}
+
+// Pass 3: exact third and fourth moments along each axis: ∫u³ over a triangle =
+// (A/10)(Σu_i³ + Σ_{i≠j}u_i²u_j + u1u2u3), ∫u⁴ = (A/15)·h4(u1, u2, u3); then each axis turned
+// so that its third moment is positive, with the skewness and kurtosis reported.
+void orient_by_third_moment(PoseWork& pw) {
+  for (std::size_t f = 0; f < pw.mesh.num_faces(); ++f) {
+    std::uint32_t ci = pw.face_comp(f);
+    Acc& c = pw.acc[ci];
+    V3 p = pw.corner(f, 0) - c.first, q = pw.corner(f, 1) - c.first, r = pw.corner(f, 2) - c.first;
     double a = 0.5 * (q - p).cross(r - p).norm();
-    V3 u1 = R[ci] * p, u2 = R[ci] * q, u3 = R[ci] * r;
+    V3 u1 = pw.R[ci] * p, u2 = pw.R[ci] * q, u3 = pw.R[ci] * r;
     for (int k = 0; k < 3; ++k) {
       double x = u1[k], y = u2[k], z = u3[k];
       double s = x * x * x + y * y * y + z * z * z + x * x * (y + z) + y * y * (x + z) + z * z * (x + y) + x * y * z;
@@ -383,32 +404,52 @@ Pose compute_pose(const Mesh& mesh, const NormalizeOptions& options, const std::
       c.fourth[k] += a / 15.0 * h4(x, y, z);
     }
   }
-  for (std::uint32_t c = 0; c < count; ++c) {
-    ComponentPose& cp = pose.components[c];
+  for (std::uint32_t c = 0; c < pw.acc.size(); ++c) {
+    ComponentPose& cp = pw.pose.components[c];
+    const Acc& ac = pw.acc[c];
     for (int k = 0; k < 3; ++k) {
-      double m3 = acc[c].third[k] / acc[c].area;
-      if (m3 < 0) R[c].row(k) *= -1.0;
-      double lam = std::max(cp.eigenvalues[std::size_t(k)], 1e-300);
-      cp.skewness[std::size_t(k)] = std::abs(m3) / std::pow(lam, 1.5);
-      cp.kurtosis[std::size_t(k)] = acc[c].fourth[k] / acc[c].area / (lam * lam);
-      cp.sign_free[std::size_t(k)] = cp.skewness[std::size_t(k)] < options.skew_tolerance;
-      if (cp.sign_free[std::size_t(k)]) cp.sign_unstable = true;
+      const std::size_t ks = std::size_t(k);
+      double m3 = ac.third[k] / ac.area;
+      if (m3 < 0) pw.R[c].row(k) *= -1.0;
+      double lam = std::max(cp.eigenvalues[ks], 1e-300);
+      cp.skewness[ks] = std::abs(m3) / std::pow(lam, 1.5);
+      cp.kurtosis[ks] = ac.fourth[k] / ac.area / (lam * lam);
+      cp.sign_free[ks] = cp.skewness[ks] < pw.options.skew_tolerance;
+      if (cp.sign_free[ks]) cp.sign_unstable = true;
     }
     for (int i = 0; i < 3; ++i) {
-      cp.centre[std::size_t(i)] = acc[c].first[i];
-      for (int j = 0; j < 3; ++j) cp.rotation[std::size_t(3 * i + j)] = R[c](i, j);
+      cp.centre[std::size_t(i)] = ac.first[i];
+      for (int j = 0; j < 3; ++j) cp.rotation[std::size_t(3 * i + j)] = pw.R[c](i, j);
     }
-    cp.area = acc[c].area;
+    cp.area = ac.area;
   }
-  // Uniform scale: the largest |y_ik| over the component's vertices.
-  for (std::size_t v = 0; v < mesh.num_vertices(); ++v) {
-    std::uint32_t c = pose.component[v];
+}
+
+// Uniform scale: the largest |y_ik| over the component's vertices maps to 1/2.
+void uniform_scale(PoseWork& pw) {
+  for (std::size_t v = 0; v < pw.mesh.num_vertices(); ++v) {
+    std::uint32_t c = pw.pose.component[v];
     if (c == kNoComponent) continue;
-    V3 y = R[c] * (at(P, std::uint32_t(v)) - acc[c].first);
-    acc[c].extent = std::max(acc[c].extent, y.cwiseAbs().maxCoeff());
-    pose.components[c].vertices++;
+    V3 y = pw.R[c] * (at(pw.mesh.positions, std::uint32_t(v)) - pw.acc[c].first);
+    pw.acc[c].extent = std::max(pw.acc[c].extent, y.cwiseAbs().maxCoeff());
+    pw.pose.components[c].vertices++;
   }
-  for (std::uint32_t c = 0; c < count; ++c) pose.components[c].scale = 1.0 / (2.0 * acc[c].extent);
+  for (std::uint32_t c = 0; c < pw.acc.size(); ++c) pw.pose.components[c].scale = 1.0 / (2.0 * pw.acc[c].extent);
+}
+
+}  // namespace
+
+Pose compute_pose(const Mesh& mesh, const NormalizeOptions& options, const std::string& file) {
+  Pose pose;
+  std::uint32_t count = 0;
+  pose.component = vertex_components(mesh, &count);
+  pose.components.resize(count);
+  PoseWork pw{mesh, options, pose, std::vector<Acc>(count), std::vector<Eigen::Matrix3d>(count)};
+  area_and_barycentre(pw, file);
+  covariance(pw);
+  if (principal_axes(pw)) refine_clusters(pw);
+  orient_by_third_moment(pw);
+  uniform_scale(pw);
   return pose;
 }
 

@@ -86,8 +86,7 @@ target_compile_definitions(wm PRIVATE WM_VERSION="${PROJECT_VERSION}")
 # Third-party headers are SYSTEM so that our -Werror does not judge them.
 target_include_directories(wm SYSTEM PRIVATE ${OpenMesh_INCLUDE_DIRS} /usr/include/draco)
 target_link_libraries(wm
-  PUBLIC Eigen3::Eigen
-  PRIVATE TBB::tbb nlohmann_json::nlohmann_json draco::draco PkgConfig::SODIUM Boost::headers)
+  PRIVATE Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json draco::draco PkgConfig::SODIUM Boost::headers)
 target_link_libraries(wm PRIVATE OpenMeshCore OpenMeshTools)  # simplify, Loop (attack/simplify.cpp, attack/loop.cpp)
 
 # ---- tools ---------------------------------------------------------------
@@ -103,9 +102,24 @@ foreach(tool ${WM_TOOLS})
   target_link_libraries(${tool} PRIVATE wm_cli)
   target_compile_options(${tool} PRIVATE ${WM_WARNINGS})
 endforeach()
-install(TARGETS wm ${WM_TOOLS} EXPORT wmTargets)
-install(DIRECTORY libwm/include/wm DESTINATION include)
-install(EXPORT wmTargets NAMESPACE wm:: DESTINATION lib/cmake/wm)
+# ---- install: the tools, the library and its CMake package --------------------------------
+# find_package(wm CONFIG) then target_link_libraries(app wm::wm): wmConfig.cmake finds the
+# dependencies that the static library carries for its consumer (cmake/wmConfig.cmake.in).
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+set_target_properties(wm PROPERTIES EXPORT_NAME wm)
+install(TARGETS wm EXPORT wmTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS ${WM_TOOLS} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY libwm/include/wm DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+set(WM_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/wm)
+install(EXPORT wmTargets NAMESPACE wm:: DESTINATION ${WM_CMAKE_DIR})
+configure_package_config_file(cmake/wmConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/wmConfig.cmake
+                              INSTALL_DESTINATION ${WM_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/wmConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/wmConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/wmConfigVersion.cmake
+        DESTINATION ${WM_CMAKE_DIR})
 
 # ---- tests ---------------------------------------------------------------
 # One doctest executable per area, so that the areas build and fail independently.
@@ -143,6 +157,16 @@ if(WM_BUILD_TESTS)
   wm_add_test(test_compare)
   wm_add_test(test_bulk)
   wm_add_test(test_experiments)
+  # A consumer project (examples/consumer) built against the installed package.
+  add_test(NAME "package: examples/consumer builds against find_package(wm CONFIG) and marks a mesh"
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/consumer_test.sh ${CMAKE_CURRENT_BINARY_DIR}
+                   ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties("package: examples/consumer builds against find_package(wm CONFIG) and marks a mesh"
+                       PROPERTIES RUN_SERIAL TRUE)
+  # No function in libwm/, tools/ or bench/ over 120 lines (a long function reads as named steps).
+  add_test(NAME "structure: no function over 120 lines"
+           COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/function_lengths.py --max 120
+                   ${CMAKE_CURRENT_SOURCE_DIR}/libwm ${CMAKE_CURRENT_SOURCE_DIR}/tools ${CMAKE_CURRENT_SOURCE_DIR}/bench)
   add_dependencies(test_attack wm-attack wm-normalize)  # they run the programs
   add_dependencies(test_compare wm-attack wm-compare)
   add_dependencies(test_rewrite wm-attack)

@@ -1,29 +1,36 @@
 #!/usr/bin/env bash
-# Installs the Debian packages and npm packages wm needs (run as root on Debian 12, or with sudo).
+# Installs what wm needs on Debian 12 (run as root, or with sudo). Idempotent.
+#   scripts/setup.sh           the packages to build and run wm (the library and the tools)
+#   scripts/setup.sh --tests   also what the test suite uses: Node.js and the npm glTF tools
+#                              (package-lock.json), python3, and the experiments' packages
+#                              (pipelines/setup.sh), since the suite runs their quick form
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+tests=0
+case "${1:-}" in
+  "") ;;
+  --tests) tests=1 ;;
+  *) echo "usage: scripts/setup.sh [--tests]" >&2; exit 2 ;;
+esac
+
 packages=(
   build-essential cmake pkg-config
-  libeigen3-dev libtbb-dev libcli11-dev nlohmann-json3-dev libstb-dev libtinygltf-dev
+  libeigen3-dev libtbb-dev libcli11-dev nlohmann-json3-dev libtinygltf-dev
   libdraco-dev libopenmesh-dev libboost-math-dev libsodium-dev doctest-dev
-  # The experiments of pipelines/ (docs/results.md): JSON in shell, plots, headless renders.
-  jq gnuplot-nox fonts-dejavu-core f3d xvfb xauth libgl1-mesa-dri
 )
-# Node.js runs the glTF validator; a machine may already have it from elsewhere (with its own npm).
-command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
-missing=()
-for p in "${packages[@]}"; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
-done
-if ((${#missing[@]})); then
-  SUDO=""
-  [[ $(id -u) -eq 0 ]] || SUDO=sudo
-  $SUDO apt-get update -q
-  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+if ((tests)); then
+  packages+=(python3)
+  # Node.js runs the glTF validator; a machine may already have it from elsewhere (with its own npm).
+  command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
 fi
 
-# The Khronos glTF validator, used by the tests (versions pinned in package-lock.json).
-if [[ -f package-lock.json ]]; then
+# shellcheck source=scripts/apt_install.sh
+source scripts/apt_install.sh
+apt_install "${packages[@]}"
+
+if ((tests)); then
+  ./pipelines/setup.sh
+  # The Khronos glTF validator, glTF-Transform and gltfpack (versions pinned in package-lock.json).
   npm ci --no-audit --no-fund --loglevel=error
 fi

@@ -17,6 +17,7 @@
 #include "io/gltf/gltf.hpp"
 #include "test_support.hpp"
 #include "wm/attack.hpp"
+#include "wm/topology.hpp"
 #include "wm/document.hpp"
 #include "wm/error.hpp"
 #include "wm/hierarchy.hpp"

@@ -11,6 +11,7 @@
 
 #include "cli.hpp"
 #include "wm/attack.hpp"
+#include "wm/topology.hpp"
 #include "wm/error.hpp"
 #include "wm/threads.hpp"
 

@@ -25,7 +25,7 @@
 #include "wm/embed.hpp"
 #include "wm/hierarchy.hpp"
 #include "wm/wavelet.hpp"
-#include "wm/wmc.hpp"
+#include "wm/stream.hpp"
 
 namespace wm {
 

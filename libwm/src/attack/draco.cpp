@@ -13,6 +13,7 @@
 #include <draco/mesh/mesh.h>
 
 #include "wm/attack.hpp"
+#include "wm/topology.hpp"
 #include "wm/error.hpp"
 #include "attack/topology_parts.hpp"
 

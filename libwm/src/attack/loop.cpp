@@ -19,6 +19,7 @@
 #include <OpenMesh/Tools/Subdivider/Uniform/LoopT.hh>
 
 #include "wm/attack.hpp"
+#include "wm/topology.hpp"
 #include "wm/error.hpp"
 #include "attack/topology_parts.hpp"
 

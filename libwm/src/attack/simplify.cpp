@@ -12,6 +12,7 @@
 #include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
 
 #include "wm/attack.hpp"
+#include "wm/topology.hpp"
 #include "wm/error.hpp"
 #include "attack/topology_parts.hpp"
 

@@ -5,6 +5,7 @@
 #include <map>
 
 #include "wm/attack.hpp"
+#include "wm/topology.hpp"
 #include "wm/error.hpp"
 #include "wm/hierarchy.hpp"
 #include "wm/random.hpp"

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "wm/attack.hpp"
+#include "wm/topology.hpp"
 
 namespace wm::detail {
 

@@ -129,7 +129,7 @@ if(WM_BUILD_TESTS)
   include(${doctest_DIR}/doctest.cmake)
   add_library(wm_test_support STATIC tests/main.cpp tests/test_support.cpp)
   target_include_directories(wm_test_support PUBLIC tests libwm/src)
-  target_link_libraries(wm_test_support PUBLIC wm doctest::doctest nlohmann_json::nlohmann_json)
+  target_link_libraries(wm_test_support PUBLIC wm doctest::doctest nlohmann_json::nlohmann_json Eigen3::Eigen)
   target_compile_definitions(wm_test_support PUBLIC
     WM_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     WM_SHARED_DATA="${CMAKE_CURRENT_SOURCE_DIR}/../shared/data"

@@ -126,6 +126,7 @@ write_conf() {
   read -r -a flags <<< "$FLAGS"
   {
     echo "# Written by wm-manifest.sh on $(date -u +%FT%TZ); read by the tasks and the merge."
+    printf 'PIPELINE=%q\n' "$WM_SLURM_DIR"
     printf 'STEP=%q\nLIBRARY=%q\nOUT=%q\nKEY_FILE=%q\nWM_BIN=%q\nCHUNK=%q\nBALANCE=%q\nPREPARE_LEVELS=%q\n' \
       "$STEP" "$LIBRARY" "$OUT" "$KEY_FILE" "$WM_BIN" "$CHUNK" "$BALANCE" "$PREPARE_LEVELS"
     printf 'TOOL_FLAGS=(' ; ((${#flags[@]})) && printf '%q ' "${flags[@]}"; printf ')\n'

@@ -25,7 +25,7 @@ shard_records() {
       | $got[$f] // {file: $f, status: "error", error: ($f + ": not run (the task failed before it, was killed, or is still running)"), shard: $shard}'
 }
 
-# "shard<TAB>files<TAB>done<TAB>failed<TAB>seconds<TAB>processed<TAB>faces" per shard (one
+# "shard<TAB>files<TAB>done<TAB>failed<TAB>seconds<TAB>processed<TAB>faces<TAB>cpu" per shard (one
 # streaming pass over the report, then the shards' last-run figures).
 shard_table() {
   local i name
@@ -33,14 +33,16 @@ shard_table() {
     name=$(shard_name "$i")
     printf '%d\t' "$i"
     if [[ -f $WORK/reports/$name.run ]]; then
-      sed 's/.*seconds=\([^ ]*\).*files=\([0-9]*\).*faces=\([0-9]*\).*/\1\t\2\t\3/' "$WORK/reports/$name.run"
+      awk '{ for (i = 1; i <= NF; i++) { split($i, kv, "="); v[kv[1]] = kv[2] }
+             printf "%s\t%d\t%d\t%s\n", v["seconds"] + 0, v["files"], v["faces"], ("cpu" in v ? v["cpu"] : "-") }' \
+        "$WORK/reports/$name.run"
     else
-      printf -- '-\t0\t0\n'
+      printf -- '-\t0\t0\t-\n'
     fi
   done > "$TMP_RUNS"
   jq -r "[.shard, (if $JQ_OK then 1 else 0 end)] | @tsv" "$TMP_REPORT" |
     awk -F'\t' 'NR == FNR { n[$1]++; ok[$1] += $2; next }
-                 { printf "%04d\t%d\t%d\t%d\t%s\t%s\t%s\n", $1, n[$1], ok[$1], n[$1] - ok[$1], $2, $3, $4 }' - "$TMP_RUNS"
+                 { printf "%04d\t%d\t%d\t%d\t%s\t%s\t%s\t%s\n", $1, n[$1], ok[$1], n[$1] - ok[$1], $2, $3, $4, $5 }' - "$TMP_RUNS"
 }
 
 # The step's own figures from the successful records: verdicts and z (verify), or the z at
@@ -59,12 +61,16 @@ step_figures() {
 
 print_summary() {
   local failed=$1
-  printf '%-6s %7s %7s %7s %9s %9s %10s\n' shard files done failed seconds files/s faces/s
+  # files/s and faces/s: the files processed by the shard's last run over its wall time.
+  printf '%-6s %7s %7s %7s %9s %8s %9s %10s\n' shard files done failed seconds cpu-s files/s faces/s
   awk -F'\t' '{ fs = "-"; ff = "-"
-                if ($5 != "-" && $5 + 0 > 0) { fs = sprintf("%.2f", $6 / $5); ff = ($7 > 0 ? sprintf("%.0f", $7 / $5) : "-") }
-                printf "%-6s %7d %7d %7d %9s %9s %10s\n", $1, $2, $3, $4, $5 == "-" ? "-" : sprintf("%.2f", $5), fs, ff
+                if ($5 != "-" && $5 + 0 > 0 && $6 > 0) { fs = sprintf("%.2f", $6 / $5); ff = ($7 > 0 ? sprintf("%.0f", $7 / $5) : "-")
+                  tw += $5; tf += $6; tfa += $7; if ($8 != "-") { tc += $8; tfc += $6; tfac += $7 } }
+                printf "%-6s %7d %7d %7d %9s %8s %9s %10s\n", $1, $2, $3, $4, $5 == "-" ? "-" : sprintf("%.2f", $5), $8, fs, ff
                 f += $2; d += $3; x += $4 }
-         END { printf "%-6s %7d %7d %7d\n", "all", f, d, x }' "$TMP_TABLE"
+         END { printf "%-6s %7d %7d %7d\n", "all", f, d, x
+               if (tw > 0) printf "per task: %.2f files/s, %.0f faces/s of wall time; %.2f files and %.0f faces per CPU second\n",
+                                  tf / tw, tfa / tw, (tc > 0 ? tfc / tc : 0), (tc > 0 ? tfac / tc : 0) }' "$TMP_TABLE"
   step_figures
   jq -r "select(($JQ_OK) | not) | \"failed: [shard \(.shard)] \(.error // .status)\"" "$TMP_REPORT" | head -n 20
   if [[ -n $failed ]]; then

@@ -147,8 +147,12 @@ finish() {
   total=$(wc -l < "$WORK/shards/$NAME.txt")
   processed=$(wc -l < "$TMP/todo")
   faces=$(awk -F'\t' 'NR == FNR { t[$1] = 1; next } ($1 in t) { s += $3 } END { print s + 0 }' "$TMP/todo" "$WORK/manifest.tsv")
-  printf 'seconds=%s files=%s faces=%s threads=%s host=%s\n' "$(( $(date +%s%N) / 1000000 - started ))e-3" \
-    "$processed" "$faces" "$THREADS" "$(hostname -s)" > "$WORK/reports/$NAME.run"
+  # CPU seconds of the tools and helpers this task ran (user + system), beside the wall time.
+  local cpu
+  times > "$TMP/times"
+  cpu=$(awk 'NR == 2 { split($1, u, /[ms]/); split($2, s, /[ms]/); printf "%.2f", u[1] * 60 + u[2] + s[1] * 60 + s[2] }' "$TMP/times")
+  printf 'seconds=%s files=%s faces=%s threads=%s host=%s cpu=%s\n' "$(( $(date +%s%N) / 1000000 - started ))e-3" \
+    "$processed" "$faces" "$THREADS" "$(hostname -s)" "$cpu" > "$WORK/reports/$NAME.run"
   done_n=$(jq -c "select($JQ_OK)" "$REPORT" 2>/dev/null | wc -l)
   failed=$((total - done_n))
   rm -rf "$STAGE"

@@ -150,6 +150,14 @@ if(WM_BUILD_TESTS)
   add_dependencies(test_bulk ${WM_TOOLS})  # it runs the programs and the npm glTF tools
   target_link_libraries(test_tools PRIVATE draco::draco)  # it makes a Draco file
   target_include_directories(test_tools SYSTEM PRIVATE /usr/include/draco)
+
+  # The cluster pipeline (pipelines/slurm/, docs/cluster.md) as Slurm job arrays on a real
+  # one-node cluster that the test starts on localhost and stops at its end; it runs the built
+  # tools. Skipped (exit 77) only where slurm-wlm or munge is not installed (scripts/setup.sh).
+  add_test(NAME slurm_cluster
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_slurm.sh ${CMAKE_CURRENT_SOURCE_DIR}
+                   $<TARGET_FILE_DIR:wm-embed>)
+  set_tests_properties(slurm_cluster PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 290 LABELS slurm)
 endif()
 
 # ---- benchmark -----------------------------------------------------------

@@ -9,6 +9,9 @@ packages=(
   libdraco-dev libopenmesh-dev libboost-math-dev libsodium-dev doctest-dev
   # The experiments of pipelines/ (docs/results.md): JSON in shell, plots, headless renders.
   jq gnuplot-nox fonts-dejavu-core f3d xvfb xauth libgl1-mesa-dri
+  # The cluster pipeline's test (pipelines/slurm/, docs/cluster.md): a one-node Slurm cluster
+  # on localhost, started by the test itself (no systemd needed).
+  slurm-wlm munge
 )
 # Node.js runs the glTF validator; a machine may already have it from elsewhere (with its own npm).
 command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)

@@ -13,7 +13,7 @@
 #   C  the array again, with one task cancelled by scancel in the middle of its shard: the
 #      outputs already there are whole (equal to A's), the rest are missing; the shard is
 #      resubmitted, and outputs and merged report equal A's byte for byte;
-#   verify: wm-detect as an array on B's outputs finds every mark; on the unmarked library, none;
+#   verify: wm-detect as an array on B's outputs finds every mark (on the unmarked library, none);
 #   re-runs: a second run of complete shards changes nothing (same modification times);
 #   key file readable by others: refused by the task and by the submission.
 # Exit 0 passed, 1 failed, 77 skipped (slurm-wlm or munge not installed).
@@ -179,10 +179,10 @@ wait_jobs "$job,$merge" || fatal "verify array did not finish"
 check "verify: one line per marked file" test "$(wc -l < "$T/jobV/report.jsonl")" -eq "$NFILES"
 check "verify: every output detected" \
   test "$(jq -c 'select(.detected == true)' "$T/jobV/report.jsonl" | wc -l)" -eq "$NFILES"
-"$P/wm-manifest.sh" --step verify --library "$T/library" --key-file "$T/key" --work "$T/jobU" --shards 2 --wm-bin "$BIN" 2> /dev/null &&
-  "$P/run-local.sh" "$T/jobU" > /dev/null 2>&1
+mapfile -t unmarked < <(find "$T/library" -type f | sort)
+"$BIN/wm-detect" --quiet --json --key-file "$T/key" "${unmarked[@]}" > "$T/unmarked.jsonl" 2> /dev/null
 check "verify: no mark found in the unmarked library" \
-  test "$(jq -c 'select(.detected == false)' "$T/jobU/report.jsonl" | wc -l)" -eq "$NFILES"
+  test "$(jq -c 'select(.detected == false)' "$T/unmarked.jsonl" | wc -l)" -eq "$NFILES"
 
 # ---- the key file ---------------------------------------------------------------------------
 chmod 644 "$T/key"

@@ -28,9 +28,8 @@ check_key_file() {
   local f=$1 mode owner
   [[ -f $f ]] || die 2 "$f: key file not found"
   [[ -r $f ]] || die 2 "$f: key file not readable"
-  mode=$(stat -c '%a' "$f")
-  owner=$(stat -c '%u' "$f")
-  [[ $owner == "$(id -u)" ]] || die 2 "$f: key file belongs to uid $owner, not to this user ($(id -u))"
+  read -r mode owner < <(stat -c '%a %u' "$f")
+  [[ $owner == "$EUID" ]] || die 2 "$f: key file belongs to uid $owner, not to this user ($EUID)"
   (( (8#$mode & 8#077) == 0 )) || die 2 "$f: key file has mode $mode: others can read it (chmod 600 $f)"
 }
 
@@ -44,11 +43,8 @@ load_job() {
   # shellcheck source=/dev/null
   source "$WM_SLURM_DIR/steps/$STEP.sh"
   check_key_file "$KEY_FILE"
-  SHARDS=$(cat "$WORK/shards/count")
+  read -r SHARDS < "$WORK/shards/count"
 }
-
-# One "path<TAB>mtime-ns<TAB>bytes" line per existing file given (missing files are left out).
-stat_lines() { [[ $# -eq 0 ]] || stat -c '%n	%.9Y	%s' -- "$@" 2>/dev/null || true; }
 
 # Joins JSON lines: drops blank lines and a trailing summary object of the tools.
 json_records() { jq -c 'select(type == "object" and (has("summary") | not))'; }

@@ -26,7 +26,12 @@ setup() {
   if [[ -n ${SLURM_JOB_ID:-} ]]; then THREADS=${SLURM_CPUS_PER_TASK:-1}; else THREADS=${WM_THREADS:-0}; fi
   REPORT=$WORK/reports/$NAME.jsonl
   exec 9> "$WORK/reports/$NAME.lock" || die 4 "$WORK/reports: cannot write"
-  flock -n 9 || die 5 "shard $NAME is being run by another task"
+  # flock works on local disks and NFSv4; a filesystem without locks (some Lustre mounts) is
+  # told apart from a lock held by another task by flock's exit code.
+  local rc=0
+  flock -n -E 75 9 || rc=$?
+  ((rc != 75)) || die 5 "shard $NAME is being run by another task"
+  ((rc == 0)) || note "warning: $WORK/reports cannot be locked (flock exit $rc): do not run shard $NAME twice at once"
   if [[ $STEP_WRITES == yes ]]; then STAGE=$OUT/.wm-stage/$NAME; else STAGE=$WORK/stage/$NAME; fi
   rm -rf "$STAGE" && mkdir -p "$STAGE" || die 4 "$STAGE: cannot create the staging folder"
   TMP=$STAGE/.task
@@ -144,15 +149,16 @@ run_todo() {
 
 finish() {
   local started=$1 total done_n failed faces processed
-  total=$(wc -l < "$WORK/shards/$NAME.txt")
-  processed=$(wc -l < "$TMP/todo")
+  local lines
+  mapfile -t lines < "$WORK/shards/$NAME.txt"; total=${#lines[@]}
+  mapfile -t lines < "$TMP/todo"; processed=${#lines[@]}
   faces=$(awk -F'\t' 'NR == FNR { t[$1] = 1; next } ($1 in t) { s += $3 } END { print s + 0 }' "$TMP/todo" "$WORK/manifest.tsv")
   # CPU seconds of the tools and helpers this task ran (user + system), beside the wall time.
   local cpu
   times > "$TMP/times"
   cpu=$(awk 'NR == 2 { split($1, u, /[ms]/); split($2, s, /[ms]/); printf "%.2f", u[1] * 60 + u[2] + s[1] * 60 + s[2] }' "$TMP/times")
-  printf 'seconds=%s files=%s faces=%s threads=%s host=%s cpu=%s\n' "$(( $(date +%s%N) / 1000000 - started ))e-3" \
-    "$processed" "$faces" "$THREADS" "$(hostname -s)" "$cpu" > "$WORK/reports/$NAME.run"
+  printf 'seconds=%s files=%s faces=%s threads=%s host=%s cpu=%s\n' "$(( ${EPOCHREALTIME/./} / 1000 - started ))e-3" \
+    "$processed" "$faces" "$THREADS" "${HOSTNAME%%.*}" "$cpu" > "$WORK/reports/$NAME.run"
   done_n=$(jq -c "select($JQ_OK)" "$REPORT" 2>/dev/null | wc -l)
   failed=$((total - done_n))
   rm -rf "$STAGE"
@@ -163,7 +169,7 @@ finish() {
 
 main() {
   local started
-  started=$(( $(date +%s%N) / 1000000 ))
+  started=$(( ${EPOCHREALTIME/./} / 1000 ))
   setup "$@"
   compute_stamps
   sort_out_done

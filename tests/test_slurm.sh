@@ -172,13 +172,27 @@ check "killed and resubmitted: outputs equal the uninterrupted run byte for byte
 check "killed and resubmitted: merged report equals the uninterrupted run's" reports_equal jobA outA jobC outC
 
 # ---- verify: wm-detect as an array ----------------------------------------------------------
-"$P/wm-manifest.sh" --step verify --library "$T/outB" --key-file "$T/key" --work "$T/jobV" --shards 4 --wm-bin "$BIN" 2> /dev/null ||
+# The tools may end their --json output with a summary object: a wm-detect that does so.
+mkdir -p "$T/bin"
+ln -s "$BIN"/wm-* "$T/bin/" && rm "$T/bin/wm-detect"
+printf '#!/bin/sh\n"%s/wm-detect" "$@"; rc=$?; echo '"'"'{"summary":{"files":0}}'"'"'; exit $rc\n' "$BIN" > "$T/bin/wm-detect"
+chmod +x "$T/bin/wm-detect"
+"$P/wm-manifest.sh" --step verify --library "$T/outB" --key-file "$T/key" --work "$T/jobV" --shards 4 --wm-bin "$T/bin" 2> /dev/null ||
   fatal "verify manifest failed"
 read -r job merge < <(submit "$T/jobV") || fatal "sbatch verify failed"
 wait_jobs "$job,$merge" || fatal "verify array did not finish"
 check "verify: one line per marked file" test "$(wc -l < "$T/jobV/report.jsonl")" -eq "$NFILES"
 check "verify: every output detected" \
   test "$(jq -c 'select(.detected == true)' "$T/jobV/report.jsonl" | wc -l)" -eq "$NFILES"
+check "verify: the tools' trailing summary objects are left out" bash -c "! grep -q summary '$T/jobV/report.jsonl'"
+# A file the tool reports on stderr only: its record is made from that message.
+mkdir -p "$T/suspects"
+cp "$T/outB/a/cube.ply" "$T/suspects/" && printf 'solid x\n' > "$T/suspects/broken.stl"
+"$P/wm-manifest.sh" --step verify --library "$T/suspects" --key-file "$T/key" --work "$T/jobS" --shards 1 --wm-bin "$BIN" 2> /dev/null &&
+  "$P/run-local.sh" "$T/jobS" > /dev/null 2>&1
+check "verify: a broken suspect is an error record with the tool's message, the other detected" \
+  test "$(jq -r '"\(.file | sub(".*/"; "")) \(.status // "ok") \(.detected // "-") \(.error // "" | startswith("'"$T"'/suspects/broken.stl:"))"' "$T/jobS/report.jsonl" | tr '\n' ' ')" \
+       = "broken.stl error - true cube.ply ok true false "
 mapfile -t unmarked < <(find "$T/library" -type f | sort)
 "$BIN/wm-detect" --quiet --json --key-file "$T/key" "${unmarked[@]}" > "$T/unmarked.jsonl" 2> /dev/null
 check "verify: no mark found in the unmarked library" \

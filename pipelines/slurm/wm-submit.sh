@@ -47,11 +47,13 @@ main() {
   echo "$job $merge"
 }
 
-# The highest index must stay below the cluster's MaxArraySize (1001 unless configured).
+# The highest index must name a shard and stay below the cluster's MaxArraySize (1001 unless
+# configured).
 check_array_size() {
   local max top
   max=$(scontrol show config 2>/dev/null | awk '$1 == "MaxArraySize" { print $3 }')
   top=$(tr ',-' '\n\n' <<< "${1%\%*}" | sed 's/:.*//' | sort -n | tail -n 1)
+  [[ $top =~ ^[0-9]+$ && $top -lt $SHARDS ]] || die 2 "--array $1: the shards are 0 to $((SHARDS - 1))"
   [[ -z $max || $top -lt $max ]] ||
     die 2 "task index $top is not below the cluster's MaxArraySize ($max): make fewer shards (wm-manifest.sh --shards) or ask for a larger MaxArraySize"
 }

@@ -84,7 +84,7 @@ measure_files() {
   if [[ $BALANCE == faces ]]; then
     # wm-analyze reports each file's levels; the last one is the input itself.
     (cd "$LIBRARY" && tr '\n' '\0' < "$WORK/.files" |
-       xargs -0 -n 64 "$WM_BIN/wm-analyze" --info --json --quiet 2>/dev/null || true) |
+       xargs -0 -n 64 "$WM_BIN/wm-analyze" --info --json --quiet -- 2>/dev/null || true) |
       jq -r 'select(.file) | [.file, (.per_level[-1].faces // 0)] | @tsv' > "$WORK/.faces"
     awk -F'\t' 'NR==FNR { f[$1] = $2; next } { print $1 "\t" $2 "\t" ($1 in f ? f[$1] : 0) }' \
       "$WORK/.faces" "$WORK/.bytes" > "$WORK/.measured"

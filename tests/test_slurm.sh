@@ -33,8 +33,19 @@ export PATH=$PATH:/usr/sbin
 
 T=$(mktemp -d "${TMPDIR:-/tmp}/wm-slurm-test.XXXXXX")
 PASSED=0 FAILED=0
+# The pids of the processes whose command line names the test's folder (its daemons, its jobs).
+leftovers() {
+  local f pid
+  for f in /proc/[0-9]*/cmdline; do
+    pid=${f#/proc/}; pid=${pid%/cmdline}
+    [[ $pid != "$$" ]] && tr '\0' ' ' < "$f" 2>/dev/null | grep -qF -- "$T/" && echo "$pid"
+  done
+  return 0
+}
 cleanup() {
   "$P/localhost-cluster.sh" stop "$T/cluster" || true
+  local pid
+  for pid in $(leftovers); do kill -KILL "$pid" 2>/dev/null; done
   if ((FAILED)); then
     echo "--- logs (kept in $T) ---"
     tail -n 5 "$T"/job*/logs/* "$T"/cluster/log/*.log 2>/dev/null | tail -n 80
@@ -207,6 +218,10 @@ check "... with a message naming it" grep -q "$T/key: key file has mode 644" "$T
 check "... and by the submission" test "$code" -eq 2
 chmod 600 "$T/key"
 check "no key on any command line of the jobs" bash -c "! grep -rq cluster-test-key '$T'/job*/job.conf '$T'/job*/logs"
+
+# ---- the end: the cluster stopped, nothing left running ------------------------------------
+"$P/localhost-cluster.sh" stop "$T/cluster"
+check "the cluster stops: no daemon or job of the test left running" test -z "$(leftovers)"
 
 echo "$PASSED passed, $FAILED failed"
 ((FAILED == 0))

@@ -111,21 +111,33 @@ start() {
   die 5 "slurmctld/slurmd did not start (logs in $DIR/log)"
 }
 
-# Stops the process of pid file $1: TERM, then KILL after 10 s. Only that pid is signalled.
-stop_pid() {
-  local pid i
-  [[ -f $1 ]] || return 0
-  pid=$(cat "$1")
-  [[ $pid =~ ^[0-9]+$ ]] || return 0
-  for ((i = 0; i < 50; i++)); do kill -0 "$pid" 2>/dev/null || { rm -f "$1"; return 0; }; ((i == 25)) && kill -TERM "$pid" 2>/dev/null; sleep 0.2; done
+# The pid in pid file $1 when that process is one of this cluster's (its command line names DIR).
+our_pid() {
+  local pid
+  [[ -f $1 ]] && read -r pid < "$1" && [[ $pid =~ ^[0-9]+$ ]] || return 1
+  tr '\0' ' ' < "/proc/$pid/cmdline" 2>/dev/null | grep -qF -- "$DIR/" || return 1
+  echo "$pid"
+}
+
+# Waits for process $1 to end: 5 s, then TERM, 5 s more, then KILL. Only that pid is signalled.
+end_pid() {
+  local pid=$1 i
+  [[ -n $pid ]] || return 0
+  for ((i = 0; i < 50; i++)); do
+    kill -0 "$pid" 2>/dev/null || return 0
+    ((i != 25)) || kill -TERM "$pid" 2>/dev/null || true
+    sleep 0.2
+  done
   kill -KILL "$pid" 2>/dev/null || true
-  rm -f "$1"
 }
 
 stop_daemons() {
+  local ctld slurmd
+  ctld=$(our_pid "$DIR/slurmctld.pid") || ctld=""
+  slurmd=$(our_pid "$DIR/slurmd.pid") || slurmd=""
   scontrol shutdown >/dev/null 2>&1 || true
-  stop_pid "$DIR/slurmd.pid"
-  stop_pid "$DIR/slurmctld.pid"
+  end_pid "$slurmd"
+  end_pid "$ctld"
 }
 
 stop() {
@@ -139,8 +151,10 @@ stop() {
     for ((i = 0; i < 50; i++)); do [[ -z $(squeue -h -o %A -t running,completing 2>/dev/null) ]] && break; sleep 0.2; done
     stop_daemons
   fi
+  local munge
+  munge=$(our_pid "$DIR/munge/munged.pid") || munge=""
   munged -s --socket="$DIR/munge/socket" >/dev/null 2>&1 || true
-  stop_pid "$DIR/munge/munged.pid"
+  end_pid "$munge"
 }
 
 [[ $# -eq 2 ]] || die 2 "usage: $PROG start|stop DIR"

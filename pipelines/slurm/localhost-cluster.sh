@@ -123,10 +123,10 @@ our_pid() {
 end_pid() {
   local pid=$1 i
   [[ -n $pid ]] || return 0
-  for ((i = 0; i < 50; i++)); do
+  for ((i = 0; i < 100; i++)); do
     kill -0 "$pid" 2>/dev/null || return 0
-    ((i != 25)) || kill -TERM "$pid" 2>/dev/null || true
-    sleep 0.2
+    ((i != 50)) || kill -TERM "$pid" 2>/dev/null || true
+    sleep 0.1
   done
   kill -KILL "$pid" 2>/dev/null || true
 }
@@ -135,7 +135,7 @@ stop_daemons() {
   local ctld slurmd
   ctld=$(our_pid "$DIR/slurmctld.pid") || ctld=""
   slurmd=$(our_pid "$DIR/slurmd.pid") || slurmd=""
-  scontrol shutdown >/dev/null 2>&1 || true
+  [[ -z $ctld ]] || scontrol shutdown >/dev/null 2>&1 || true
   end_pid "$slurmd"
   end_pid "$ctld"
 }
@@ -143,16 +143,17 @@ stop_daemons() {
 stop() {
   DIR=$(cd "$DIR" 2>/dev/null && pwd) || return 0
   export SLURM_CONF=$DIR/slurm.conf
-  if [[ -f $SLURM_CONF ]]; then
+  # Only while its controller runs: client commands wait for a controller that is gone.
+  if [[ -f $SLURM_CONF ]] && our_pid "$DIR/slurmctld.pid" > /dev/null; then
     # Cancel every job, and wait (10 s at most) for them to be gone before the daemons stop.
     local ids i
     ids=$(squeue -h -o %A 2>/dev/null || true)
     [[ -z $ids ]] || scancel $ids 2>/dev/null || true
     for ((i = 0; i < 50; i++)); do [[ -z $(squeue -h -o %A -t running,completing 2>/dev/null) ]] && break; sleep 0.2; done
-    stop_daemons
   fi
+  stop_daemons
   local munge
-  munge=$(our_pid "$DIR/munge/munged.pid") || munge=""
+  munge=$(our_pid "$DIR/munge/munged.pid") || return 0
   munged -s --socket="$DIR/munge/socket" >/dev/null 2>&1 || true
   end_pid "$munge"
 }

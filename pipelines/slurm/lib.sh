@@ -49,5 +49,6 @@ load_job() {
 # Joins JSON lines: drops blank lines and a trailing summary object of the tools.
 json_records() { jq -c 'select(type == "object" and (has("summary") | not))'; }
 
-# A record is a success when it carries no error (wm-embed: "status":"ok"; wm-detect: a verdict).
-JQ_OK='((.status // "ok") == "ok") and (has("error") | not)'
+# A record is a success when it carries no error: wm-embed's "status":"ok", wm-detect's verdict
+# (any status but "error", so that a verdict written as a status still counts as a result).
+JQ_OK='((.status // "ok") != "error") and ((.error // null) == null)'

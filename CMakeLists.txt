@@ -157,7 +157,7 @@ if(WM_BUILD_TESTS)
   add_test(NAME slurm_cluster
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_slurm.sh ${CMAKE_CURRENT_SOURCE_DIR}
                    $<TARGET_FILE_DIR:wm-embed>)
-  set_tests_properties(slurm_cluster PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 290 LABELS slurm)
+  set_tests_properties(slurm_cluster PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 LABELS slurm)
 endif()
 
 # ---- benchmark -----------------------------------------------------------

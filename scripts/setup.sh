@@ -20,7 +20,9 @@ packages=(
   libdraco-dev libopenmesh-dev libboost-math-dev libsodium-dev doctest-dev
 )
 if ((tests)); then
-  packages+=(python3)
+  # python3 (scripts/function_lengths.py); a one-node Slurm cluster on localhost for the cluster
+  # pipeline's test (pipelines/slurm/, docs/cluster.md), started by the test itself.
+  packages+=(python3 slurm-wlm munge)
   # Node.js runs the glTF validator; a machine may already have it from elsewhere (with its own npm).
   command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
 fi

@@ -67,6 +67,11 @@ add_library(wm
   libwm/src/method/keymap.cpp
   libwm/src/method/embed.cpp
   libwm/src/method/detect.cpp
+  # method/remesh: any triangle mesh to a semi-regular one (wm/remesh.hpp, docs/remesh.md)
+  libwm/src/method/remesh/features.cpp
+  libwm/src/method/remesh/simplify.cpp
+  libwm/src/method/remesh/map.cpp
+  libwm/src/method/remesh/remesh.cpp
   # attack: position attacks, topology attacks
   libwm/src/attack/position.cpp
   libwm/src/attack/topology.cpp
@@ -103,6 +108,11 @@ foreach(tool ${WM_TOOLS})
   target_link_libraries(${tool} PRIVATE wm_cli)
   target_compile_options(${tool} PRIVATE ${WM_WARNINGS})
 endforeach()
+# wm-remesh (docs/remesh.md): the preparation step before wm-embed.
+add_executable(wm-remesh tools/wm-remesh.cpp)
+target_link_libraries(wm-remesh PRIVATE wm_cli)
+target_compile_options(wm-remesh PRIVATE ${WM_WARNINGS})
+install(TARGETS wm-remesh)
 install(TARGETS wm ${WM_TOOLS} EXPORT wmTargets)
 install(DIRECTORY libwm/include/wm DESTINATION include)
 install(EXPORT wmTargets NAMESPACE wm:: DESTINATION lib/cmake/wm)
@@ -143,6 +153,8 @@ if(WM_BUILD_TESTS)
   wm_add_test(test_compare)
   wm_add_test(test_bulk)
   wm_add_test(test_experiments)
+  wm_add_test(test_remesh)
+  add_dependencies(test_remesh wm-remesh wm-analyze wm-embed wm-detect wm-compare)  # it runs the programs
   add_dependencies(test_attack wm-attack wm-normalize)  # they run the programs
   add_dependencies(test_compare wm-attack wm-compare)
   add_dependencies(test_rewrite wm-attack)

@@ -1,0 +1,278 @@
+// The remesher as a whole (wm/remesh.hpp, docs/remesh.md): targets per component, the steps of
+// parts.hpp in order, then the Rewrite over the document's source vertices and the checks.
+#include "wm/remesh.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+
+#include "wm/error.hpp"
+#include "wm/subdivide.hpp"
+#include "method/remesh/parts.hpp"
+
+namespace wm {
+namespace {
+
+using namespace detail::remesh;
+using Clock = std::chrono::steady_clock;
+
+double since(Clock::time_point& t) {
+  const Clock::time_point now = Clock::now();
+  const double s = std::chrono::duration<double>(now - t).count();
+  t = now;
+  return s;
+}
+
+void validate(const RemeshOptions& o) {
+  if (o.levels < 0 || o.levels > 8) throw UsageError("remesh: levels must be in [0, 8]");
+  if (!std::isfinite(o.feature_angle_degrees)) throw UsageError("remesh: the feature angle must be a number");
+  if (o.smoothing_iterations < 0) throw UsageError("remesh: smoothing iterations must be ≥ 0");
+}
+
+// Base faces wanted per component: the total shared by face count, at least 1.
+std::vector<std::size_t> base_targets(const Features& f, const RemeshOptions& o) {
+  std::size_t usable = 0;
+  for (std::uint32_t c = 0; c < f.num_components; ++c)
+    if (f.unusable[c].empty()) usable += f.component_faces[c];
+  const double per = std::ldexp(1.0, 2 * o.levels);
+  const double total = o.base_faces ? double(o.base_faces) : double(o.faces ? o.faces : usable) / per;
+  std::vector<std::size_t> t(f.num_components, 0);
+  for (std::uint32_t c = 0; c < f.num_components; ++c) {
+    const double share = usable ? total * double(f.component_faces[c]) / double(usable) : 0;
+    t[c] = std::max<std::size_t>(1, std::size_t(std::llround(share)));
+  }
+  return t;
+}
+
+// Components whose base stayed too large (more than 4 times the target, and more than 4 faces).
+void judge_bases(const Features& f, const Simplified& s, const std::vector<std::size_t>& target,
+                 std::vector<RemeshComponentReport>& reports, int levels) {
+  for (std::uint32_t c = 0; c < f.num_components; ++c) {
+    RemeshComponentReport& r = reports[c];
+    r.component = c;
+    r.input_faces = f.component_faces[c];
+    r.collapses = s.collapses[c];
+    const std::size_t allowed = std::max<std::size_t>(4 * target[c], 4);
+    if (!f.unusable[c].empty()) {
+      r.reason = f.unusable[c];
+    } else if (s.component_faces[c] > allowed) {
+      r.reason = "base cannot get small enough: " + std::to_string(s.component_faces[c]) + " faces left, at most " +
+                 std::to_string(allowed) + " wanted (features or folds block further collapses)";
+    } else {
+      r.remeshed = true;
+      r.base_faces = s.component_faces[c];
+    }
+    r.output_faces = r.remeshed ? r.base_faces << (2 * levels) : r.input_faces;
+  }
+}
+
+// The base mesh of the remeshed components: alive faces in id order, vertices compacted.
+Mesh base_mesh(const Mesh& in, const Features& f, const Simplified& s, const std::vector<RemeshComponentReport>& reports,
+               std::vector<std::uint32_t>& base_face_ids, std::vector<std::uint32_t>& base_vertex_of) {
+  Mesh b;
+  std::vector<std::uint32_t> index(in.num_vertices(), kNone);
+  for (std::size_t id = 0; id < s.faces.size(); ++id) {
+    if (!s.alive[id]) continue;
+    const auto& t = s.faces[id];
+    if (!reports[f.component[t[0]]].remeshed) continue;
+    base_face_ids.push_back(std::uint32_t(id));
+    for (std::uint32_t v : t) {
+      if (index[v] == kNone) {
+        index[v] = std::uint32_t(b.num_vertices());
+        base_vertex_of.push_back(v);
+        for (int k = 0; k < 3; ++k) b.positions.push_back(in.positions[3 * std::size_t(v) + std::size_t(k)]);
+      }
+      b.faces.push_back(index[v]);
+    }
+  }
+  return b;
+}
+
+// Welded vertex → incident input faces (CSR), to find the face on a given side of a seam.
+struct Incidence {
+  std::vector<std::uint32_t> first, faces;
+  explicit Incidence(const Mesh& m) : first(m.num_vertices() + 1, 0), faces(m.faces.size()) {
+    for (std::uint32_t v : m.faces) ++first[v + 1];
+    for (std::size_t v = 0; v + 1 < first.size(); ++v) first[v + 1] += first[v];
+    std::vector<std::uint32_t> fill(first.begin(), first.end() - 1);
+    for (std::size_t c = 0; c < m.faces.size(); ++c) faces[fill[m.faces[c]]++] = std::uint32_t(c / 3);
+  }
+};
+
+// The input face whose source copies a point uses when seen from `chart`: its own face if that
+// lies in the chart, else a face of the chart holding all its corners of non-zero weight (the
+// point is on the seam between them).
+std::uint32_t face_in_chart(const Mesh& m, const Features& f, const Incidence& inc, const SurfacePoint& p,
+                            std::uint32_t chart) {
+  if (f.chart[p.face] == chart) return p.face;
+  std::size_t heavy = 0;
+  for (std::size_t k = 1; k < 3; ++k)
+    if (p.bary[k] > p.bary[heavy]) heavy = k;
+  const std::uint32_t w = m.faces[3 * std::size_t(p.face) + heavy];
+  for (std::uint32_t k = inc.first[w]; k < inc.first[w + 1]; ++k) {
+    const std::uint32_t g = inc.faces[k];
+    if (f.chart[g] != chart) continue;
+    bool all = true;
+    for (std::size_t q = 0; q < 3; ++q) {
+      if (p.bary[q] == 0) continue;
+      const std::uint32_t x = m.faces[3 * std::size_t(p.face) + q];
+      all = all && (m.faces[3 * std::size_t(g)] == x || m.faces[3 * std::size_t(g) + 1] == x || m.faces[3 * std::size_t(g) + 2] == x);
+    }
+    if (all) return g;
+  }
+  return p.face;
+}
+
+// Negligible weights (a point on an edge or at a corner, up to rounding) dropped.
+SurfacePoint clean(SurfacePoint p) {
+  double s = 0;
+  for (double& x : p.bary) s += (x = x < 1e-9 ? 0.0 : x);
+  for (double& x : p.bary) x /= s;
+  return p;
+}
+
+struct Built {
+  Rewrite rewrite;
+  Mesh mesh;
+};
+
+// The Rewrite: every split vertex once per chart that uses it, as the barycentric combination of
+// the source copies of the input face found for it; passed-through components as they were.
+Built build_rewrite(const Document& doc, const Features& f, const Simplified& s, const Mesh& split,
+                    const std::vector<std::uint32_t>& base_face_ids, const std::vector<SurfacePoint>& pts, int levels,
+                    const std::vector<RemeshComponentReport>& reports) {
+  const Mesh& m = doc.mesh;
+  const std::vector<std::uint32_t> sf = source_faces(doc);
+  const Incidence inc(m);
+  Built out;
+  out.mesh.positions.resize(3 * split.num_vertices());
+  for (std::size_t v = 0; v < split.num_vertices(); ++v)
+    for (std::size_t d = 0; d < 3; ++d) {
+      double x = 0;
+      for (std::size_t q = 0; q < 3; ++q) x += pts[v].bary[q] * m.positions[3 * std::size_t(m.faces[3 * std::size_t(pts[v].face) + q]) + d];
+      out.mesh.positions[3 * v + d] = x;
+    }
+  out.mesh.faces = split.faces;
+  std::map<std::pair<std::uint32_t, std::uint32_t>, std::uint32_t> copy;  // (split vertex, chart) → new source vertex
+  std::vector<std::pair<std::uint32_t, double>> terms;
+  for (std::size_t g = 0; g < split.num_faces(); ++g) {
+    const std::uint32_t chart = s.chart[base_face_ids[g >> (2 * levels)]];
+    std::uint32_t nv[3], origin = kNone;
+    for (std::size_t k = 0; k < 3; ++k) {
+      const std::uint32_t v = split.faces[3 * g + k];
+      const std::uint32_t face = face_in_chart(m, f, inc, pts[v], chart);
+      if (origin == kNone) origin = face;
+      auto it = copy.find({v, chart});
+      if (it == copy.end()) {
+        terms.clear();
+        for (std::size_t q = 0; q < 3; ++q) {
+          if (pts[v].bary[q] == 0) continue;
+          // The copy of corner q's welded vertex in `face` (the same vertex, maybe another copy).
+          const std::uint32_t w = m.faces[3 * std::size_t(pts[v].face) + q];
+          std::uint32_t src = sf[3 * std::size_t(pts[v].face) + q];
+          for (std::size_t r = 0; r < 3; ++r)
+            if (m.faces[3 * std::size_t(face) + r] == w) src = sf[3 * std::size_t(face) + r];
+          terms.push_back({src, pts[v].bary[q]});
+        }
+        it = copy.emplace(std::make_pair(v, chart), out.rewrite.add_vertex(terms, &out.mesh.positions[3 * v])).first;
+      }
+      nv[k] = it->second;
+    }
+    out.rewrite.add_face(nv[0], nv[1], nv[2], origin);
+  }
+  // Passed-through components: their source vertices and faces unchanged.
+  const std::vector<double> sp = source_positions(doc);
+  std::vector<std::uint32_t> kept(doc.welded_of_source.size(), kNone), kept_welded(m.num_vertices(), kNone);
+  for (std::size_t face = 0; face < m.num_faces(); ++face) {
+    if (reports[f.component[m.faces[3 * face]]].remeshed) continue;
+    std::uint32_t nv[3];
+    for (std::size_t k = 0; k < 3; ++k) {
+      const std::uint32_t src = sf[3 * face + k], w = m.faces[3 * face + k];
+      if (kept[src] == kNone) kept[src] = out.rewrite.add_vertex({{src, 1.0}}, &sp[3 * std::size_t(src)]);
+      if (kept_welded[w] == kNone) {
+        kept_welded[w] = std::uint32_t(out.mesh.num_vertices());
+        for (std::size_t d = 0; d < 3; ++d) out.mesh.positions.push_back(m.positions[3 * std::size_t(w) + d]);
+      }
+      nv[k] = kept[src];
+      out.mesh.faces.push_back(kept_welded[w]);
+    }
+    out.rewrite.add_face(nv[0], nv[1], nv[2], std::uint32_t(face));
+  }
+  return out;
+}
+
+}  // namespace
+
+std::size_t RemeshResult::remeshed_components() const noexcept {
+  std::size_t n = 0;
+  for (const auto& c : components) n += c.remeshed;
+  return n;
+}
+
+RemeshResult remesh_rewrite(const Document& doc, const RemeshOptions& o) {
+  validate(o);
+  RemeshResult res;
+  res.levels = o.levels;
+  Clock::time_point t = Clock::now();
+  const Features f = find_features(doc.mesh, source_faces(doc), o.feature_angle_degrees);
+  res.times.features = since(t);
+  const std::vector<std::size_t> target = base_targets(f, o);
+  const Simplified s = simplify(doc.mesh, f, target);
+  res.times.simplify = since(t);
+  res.components.resize(f.num_components);
+  judge_bases(f, s, target, res.components, o.levels);
+  if (res.remeshed_components() == 0) {
+    std::string why = f.num_components ? "" : "no faces";
+    for (const auto& c : res.components) why += (why.empty() ? "" : "; ") + ("component " + std::to_string(c.component) + ": " + c.reason);
+    throw InputError(doc.name, "", "nothing could be remeshed: " + why);
+  }
+  std::vector<std::uint32_t> base_face_ids, base_vertex_of;
+  const Mesh base = base_mesh(doc.mesh, f, s, res.components, base_face_ids, base_vertex_of);
+  const Mesh split = subdivide_midpoint(base, o.levels);
+  res.times.split = since(t);
+  const std::vector<SurfacePoint> raw =
+      place_vertices(doc.mesh, s, f, base_face_ids, split, o.levels, o.smoothing_iterations);
+  std::vector<SurfacePoint> pts(raw.size());
+  for (std::size_t v = 0; v < raw.size(); ++v) pts[v] = clean(raw[v]);
+  res.times.map = since(t);
+  Built b = build_rewrite(doc, f, s, split, base_face_ids, pts, o.levels, res.components);
+  res.rewrite = std::move(b.rewrite);
+  res.mesh = std::move(b.mesh);
+  res.times.rewrite = since(t);
+  return res;
+}
+
+RemeshQuality remesh_quality(const Mesh& input, const Mesh& output, const std::vector<std::uint32_t>& origin_faces) {
+  RemeshQuality q;
+  q.min_angle_histogram.assign(9, 0);
+  const double diag = bbox_diagonal(input);
+  auto vec = [](const Mesh& m, std::uint32_t a, std::uint32_t b) {
+    return std::array<double, 3>{m.positions[3 * std::size_t(b)] - m.positions[3 * std::size_t(a)],
+                                 m.positions[3 * std::size_t(b) + 1] - m.positions[3 * std::size_t(a) + 1],
+                                 m.positions[3 * std::size_t(b) + 2] - m.positions[3 * std::size_t(a) + 2]};
+  };
+  auto cross = [](const std::array<double, 3>& a, const std::array<double, 3>& b) {
+    return std::array<double, 3>{a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+  };
+  auto dot = [](const std::array<double, 3>& a, const std::array<double, 3>& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; };
+  for (std::size_t g = 0; g < output.num_faces(); ++g) {
+    const std::uint32_t* t = &output.faces[3 * g];
+    const auto n = cross(vec(output, t[0], t[1]), vec(output, t[0], t[2]));
+    const double area2 = std::sqrt(dot(n, n));
+    if (area2 <= 2e-12 * diag * diag) ++q.degenerate_faces;
+    if (g < origin_faces.size() && origin_faces[g] < input.num_faces()) {
+      const std::uint32_t* s = &input.faces[3 * std::size_t(origin_faces[g])];
+      if (dot(n, cross(vec(input, s[0], s[1]), vec(input, s[0], s[2]))) <= 0) ++q.flipped_faces;
+    }
+    double min_angle = M_PI;
+    for (int k = 0; k < 3; ++k) {
+      const auto a = vec(output, t[k], t[(k + 1) % 3]), b = vec(output, t[k], t[(k + 2) % 3]);
+      min_angle = std::min(min_angle, std::atan2(std::sqrt(dot(cross(a, b), cross(a, b))), dot(a, b)));
+    }
+    ++q.min_angle_histogram[std::min<std::size_t>(8, std::size_t(min_angle * 180 / M_PI / 10))];
+  }
+  return q;
+}
+
+}  // namespace wm

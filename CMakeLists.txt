@@ -71,6 +71,7 @@ add_library(wm
   libwm/src/method/remesh/features.cpp
   libwm/src/method/remesh/simplify.cpp
   libwm/src/method/remesh/map.cpp
+  libwm/src/method/remesh/smooth.cpp
   libwm/src/method/remesh/remesh.cpp
   # attack: position attacks, topology attacks
   libwm/src/attack/position.cpp

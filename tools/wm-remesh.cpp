@@ -37,7 +37,7 @@ std::string report_json(const std::string& file, const std::string& out, const w
   for (std::size_t i = 0; i < q.min_angle_histogram.size(); ++i) o << (i ? "," : "") << q.min_angle_histogram[i];
   o << "],\"seconds\":{\"features\":" << json_number(r.times.features) << ",\"simplify\":"
     << json_number(r.times.simplify) << ",\"split\":" << json_number(r.times.split)
-    << ",\"map\":" << json_number(r.times.map) << ",\"rewrite\":" << json_number(r.times.rewrite)
+    << ",\"map\":" << json_number(r.times.map) << ",\"smooth\":" << json_number(r.times.smooth) << ",\"rewrite\":" << json_number(r.times.rewrite)
     << "},\"components\":[";
   for (std::size_t i = 0; i < r.components.size(); ++i) {
     const wm::RemeshComponentReport& c = r.components[i];

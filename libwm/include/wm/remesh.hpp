@@ -48,7 +48,7 @@ struct RemeshOptions {
   // Edges whose dihedral angle (between face normals) exceeds this many degrees are features;
   // ≤ 0 or ≥ 180: none.
   double feature_angle_degrees = 0;
-  int smoothing_iterations = 8;       // step 5 sweeps; 0 = none (the paper-free variant)
+  int smoothing_iterations = 0;       // step 5 sweeps; 0 = none (default: it costs accuracy, docs/remesh.md)
 };
 
 // What happened to one vertex-connected component.

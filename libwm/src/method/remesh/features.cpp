@@ -88,7 +88,8 @@ void classify_edges(const Mesh& m, const std::vector<std::uint32_t>& sf, double 
   for (std::size_t f = 0; f < nf; ++f) out.chart[f] = find_root(parent, std::uint32_t(f));
 }
 
-// A vertex whose faces form more than one fan (two cones touching at a point) is non-manifold.
+// A vertex whose faces form more than one fan (two cones touching at a point) is non-manifold:
+// it is kept in the base (a collapse would need one ring), the rest of its component is remeshed.
 void check_vertex_fans(const Mesh& m, Features& out) {
   const std::size_t nv = m.num_vertices(), nf = m.num_faces();
   std::vector<std::uint32_t> first(nv + 1, 0), inc(3 * nf);
@@ -116,7 +117,7 @@ void check_vertex_fans(const Mesh& m, Features& out) {
       x = it->second;
       if (x == start) break;
     }
-    if (reached != link.size()) mark_unusable(out, std::uint32_t(v), "non-manifold vertex " + std::to_string(v));
+    if (reached != link.size()) out.count[v] = 255;  // never removed: the base keeps it
   }
 }
 

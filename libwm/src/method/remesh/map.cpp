@@ -1,5 +1,5 @@
-// Remesher steps 3-5 (wm/remesh.hpp, docs/remesh.md "Mapping back"): the dyadic points of the
-// split base, smoothed in the parameter domain, then mapped back through the collapse records,
+// Remesher steps 3-4 (wm/remesh.hpp, docs/remesh.md "Mapping back"): the dyadic points of the
+// split base mapped back through the collapse records,
 // newest first, to (input face, barycentric) pairs.
 #include <algorithm>
 #include <cmath>
@@ -87,12 +87,8 @@ SurfacePoint map_to_input(const Simplified& s, SurfacePoint p) {
   }
 }
 
-std::vector<SurfacePoint> place_vertices(const Mesh& mesh, const Simplified& s, const Features& features,
-                                         const std::vector<std::uint32_t>& base_face_ids, const Mesh& split,
-                                         int levels, int iterations) {
-  (void)mesh;
-  (void)features;
-  (void)iterations;
+std::vector<SurfacePoint> place_vertices(const Simplified& s, const std::vector<std::uint32_t>& base_face_ids,
+                                         const Mesh& split, int levels, std::vector<char>& frozen) {
   // Step 3: one base point per split vertex, from the first face that uses it.
   const std::size_t nv = split.num_vertices();
   std::vector<SurfacePoint> pts(nv);
@@ -110,6 +106,17 @@ std::vector<SurfacePoint> place_vertices(const Mesh& mesh, const Simplified& s, 
       pts[v].face = base_face_ids[base];
       pts[v].bary = t[std::size_t(k)];
     }
+  }
+  // Base vertices and points on feature base edges stay where they are in step 5.
+  frozen.assign(nv, 1);
+  for (std::size_t v = 0; v < nv; ++v) {
+    if (!seen[v]) continue;
+    int zeros = 0;
+    std::size_t zero = 0;
+    for (std::size_t k = 0; k < 3; ++k)
+      if (pts[v].bary[k] == 0) ++zeros, zero = k;
+    const auto& t = s.faces[pts[v].face];
+    frozen[v] = zeros >= 2 || (zeros == 1 && s.features.count(edge_key(t[(zero + 1) % 3], t[(zero + 2) % 3])));
   }
   // Step 4: every point back to the input, independently (any thread count, same result).
   parallel_for(nv, [&](std::size_t v) {

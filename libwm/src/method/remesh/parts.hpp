@@ -27,7 +27,7 @@ inline std::uint64_t edge_key(std::uint32_t a, std::uint32_t b) {
 struct Features {
   std::vector<std::uint32_t> chart;            // per input face: faces joined across non-feature edges
   std::unordered_set<std::uint64_t> edges;     // feature edges (edge_key of welded vertices)
-  std::vector<std::uint8_t> count;             // per vertex: feature edges at it (saturated at 255)
+  std::vector<std::uint8_t> count;             // per vertex: feature edges at it; 255 = never removed
   std::vector<std::uint8_t> boundary;          // per vertex: on a boundary edge
   std::vector<std::uint32_t> component;        // per vertex (vertex_components), kNone if unused
   std::uint32_t num_components = 0;
@@ -65,6 +65,7 @@ struct Simplified {
   Records records;
   std::vector<std::size_t> component_faces;         // alive faces per component at the end
   std::vector<std::size_t> collapses;               // per component
+  std::unordered_set<std::uint64_t> features;       // feature edges of the alive faces at the end
 };
 
 // Collapses vertices of each component until its alive face count is at most target[c] or no
@@ -80,11 +81,18 @@ struct SurfacePoint {
 // Step 4: maps a point of any face (alive or not) back through the records to an input face.
 SurfacePoint map_to_input(const Simplified& s, SurfacePoint p);
 
-// Steps 3-5 for the base `base_face_ids` (alive face ids, in base order) split `levels` times by
+// Step 5: tangential relaxation on the input surface. Each vertex of `split` not frozen moves
+// towards the mean of its neighbours and is put back on the input surface at the closest point
+// of the input faces near it in its chart (its new face and barycentric). Jacobi sweeps: the
+// result does not depend on the thread count.
+void smooth_on_surface(const Mesh& mesh, const Features& features, const Mesh& split, const std::vector<char>& frozen,
+                       int iterations, std::vector<SurfacePoint>& points);
+
+// Steps 3-4 for the base `base_face_ids` (alive face ids, in base order) split `levels` times by
 // subdivide_midpoint into `split` (its faces come 4^levels per base face, in base order): a point
-// of the base per vertex of `split`, smoothed `iterations` times, then mapped to the input.
-std::vector<SurfacePoint> place_vertices(const Mesh& mesh, const Simplified& s, const Features& features,
-                                         const std::vector<std::uint32_t>& base_face_ids, const Mesh& split,
-                                         int levels, int iterations);
+// of the base per vertex of `split`, mapped to the input. frozen[v] is set for base vertices and
+// points on feature base edges (step 5 leaves them).
+std::vector<SurfacePoint> place_vertices(const Simplified& s, const std::vector<std::uint32_t>& base_face_ids,
+                                         const Mesh& split, int levels, std::vector<char>& frozen);
 
 }  // namespace wm::detail::remesh

@@ -231,11 +231,12 @@ RemeshResult remesh_rewrite(const Document& doc, const RemeshOptions& o) {
   const Mesh base = base_mesh(doc.mesh, f, s, res.components, base_face_ids, base_vertex_of);
   const Mesh split = subdivide_midpoint(base, o.levels);
   res.times.split = since(t);
-  const std::vector<SurfacePoint> raw =
-      place_vertices(doc.mesh, s, f, base_face_ids, split, o.levels, o.smoothing_iterations);
-  std::vector<SurfacePoint> pts(raw.size());
-  for (std::size_t v = 0; v < raw.size(); ++v) pts[v] = clean(raw[v]);
+  std::vector<char> frozen;
+  std::vector<SurfacePoint> pts = place_vertices(s, base_face_ids, split, o.levels, frozen);
   res.times.map = since(t);
+  smooth_on_surface(doc.mesh, f, split, frozen, o.smoothing_iterations, pts);
+  for (SurfacePoint& p : pts) p = clean(p);
+  res.times.smooth = since(t);
   Built b = build_rewrite(doc, f, s, split, base_face_ids, pts, o.levels, res.components);
   res.rewrite = std::move(b.rewrite);
   res.mesh = std::move(b.mesh);

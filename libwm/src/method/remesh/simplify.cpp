@@ -377,6 +377,7 @@ Simplified Collapser::run() {
     }
     apply(v, r, c);
   }
+  s_.features = feature_;
   return std::move(s_);
 }
 

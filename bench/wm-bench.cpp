@@ -1,8 +1,8 @@
 // wm-bench: throughput figures (faces per second) for the hot paths. It prints; it asserts
 // nothing (speed targets live here, never in a timed unit test).
 //
-//   wm-bench [--quick] [--threads N] [SECTION...]   sections: io multires watermark attacks bulk
-//                                                  (default: all)
+//   wm-bench [--quick] [--threads N] [--remesh-input FILE] [SECTION...]
+//            sections: io multires watermark attacks bulk remesh (default: all)
 //
 // The test mesh is semi-regular: an icosahedron split 3 times (1280 faces, the "base of about
 // 1000 faces"), displaced deterministically, then split 5 more times and displaced again, so
@@ -13,6 +13,11 @@
 // 3 fine splits: 5,120, 20,480 or 81,920 faces) written to a temporary folder and marked by the
 // wm-embed program beside wm-bench (`wm-embed --out-dir`, the code path of docs/bulk.md), with
 // --threads 1 and --threads 2. --quick: 1 or 2 fine splits.
+//
+// remesh: wm::remesh_rewrite at J = 5 (default size: about the input's faces) of an irregular
+// mesh: the test mesh with 3 fine splits (82k faces) whose every third interior edge is flipped,
+// or FILE (--remesh-input, e.g. igea.ply); seconds per 100,000 input faces, time per phase and
+// the process's peak resident memory.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -20,6 +25,8 @@
 #include <fstream>
 #include <memory>
 #include <string>
+#include <map>
+#include <sys/resource.h>
 #include <unistd.h>
 #include <vector>
 
@@ -27,6 +34,7 @@
 #include "wm/document.hpp"
 #include "wm/watermark.hpp"
 #include "wm/hierarchy.hpp"
+#include "wm/remesh.hpp"
 #include "wm/subdivide.hpp"
 #include "wm/threads.hpp"
 #include "wm/wavelet.hpp"
@@ -243,17 +251,68 @@ void bench_bulk(const std::string& embed, const std::string& dir, bool quick) {
 
 }  // namespace
 
+// Flips every third edge shared by two faces not flipped yet: no vertex of valence 6 left regular.
+wm::Mesh irregular(wm::Mesh m) {
+  std::map<std::pair<std::uint32_t, std::uint32_t>, std::size_t> owner;
+  std::vector<char> touched(m.num_faces(), 0);
+  std::size_t count = 0;
+  for (std::size_t f = 0; f < m.num_faces(); ++f)
+    for (std::size_t k = 0; k < 3; ++k) {
+      const std::uint32_t a = m.faces[3 * f + k], b = m.faces[3 * f + (k + 1) % 3];
+      auto it = owner.find({b, a});
+      if (it == owner.end()) {
+        owner[{a, b}] = f;
+        continue;
+      }
+      const std::size_t g = it->second;
+      if (touched[f] || touched[g] || (count++ % 3) != 0) continue;
+      const std::uint32_t c = m.faces[3 * f + (k + 2) % 3];
+      std::uint32_t d = 0;
+      for (std::size_t q = 0; q < 3; ++q)
+        if (m.faces[3 * g + q] != a && m.faces[3 * g + q] != b) d = m.faces[3 * g + q];
+      const std::uint32_t nf[6] = {a, d, c, d, b, c};
+      for (std::size_t q = 0; q < 3; ++q) m.faces[3 * f + q] = nf[q], m.faces[3 * g + q] = nf[3 + q];
+      touched[f] = touched[g] = 1;
+    }
+  return m;
+}
+
+void bench_remesh(const std::string& input) {
+  wm::Document doc;
+  if (input.empty()) {
+    wm::Output o = wm::write_mesh(irregular(test_mesh(3)), wm::Format::ply);
+    doc = wm::read_document(std::move(o.bytes), "irregular test mesh");
+  } else {
+    doc = wm::read_document_file(input);
+  }
+  wm::RemeshOptions options;
+  options.levels = 5;
+  const auto t0 = Clock::now();
+  const wm::RemeshResult r = wm::remesh_rewrite(doc, options);
+  const double s = seconds_since(t0);
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  std::printf("remesh   %s: %zu faces -> %zu faces (J = 5, base %zu): %.2f s, %.2f s per 100k input faces "
+              "(features %.2f, simplify %.2f, split %.2f, map %.2f, smooth %.2f, rewrite %.2f); peak RSS %.0f MB\n",
+              doc.name.c_str(), doc.mesh.num_faces(), r.mesh.num_faces(),
+              r.components.empty() ? std::size_t(0) : r.components[0].base_faces, s,
+              s * 1e5 / double(doc.mesh.num_faces()), r.times.features, r.times.simplify, r.times.split, r.times.map,
+              r.times.smooth, r.times.rewrite, double(ru.ru_maxrss) / 1024);
+}
+
 int main(int argc, char** argv) {
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // figures appear as they are measured
   bool quick = false;
   int threads = 0;
+  std::string remesh_input;
   std::vector<std::string> sections;
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     if (a == "--quick") quick = true;
     else if (a == "--threads" && i + 1 < argc) threads = std::atoi(argv[++i]);
+    else if (a == "--remesh-input" && i + 1 < argc) remesh_input = argv[++i];
     else if (a == "--help") {
-      std::printf("usage: wm-bench [--quick] [--threads N] [io] [multires] [watermark] [attacks] [bulk]\n");
+      std::printf("usage: wm-bench [--quick] [--threads N] [--remesh-input FILE] [io] [multires] [watermark] [attacks] [bulk] [remesh]\n");
       return 0;
     } else sections.push_back(a);
   }
@@ -274,6 +333,7 @@ int main(int argc, char** argv) {
   if (want("watermark")) bench_watermark(mesh);
   if (want("attacks")) bench_attacks(mesh);
   if (want("bulk")) bench_bulk(sibling_tool(argv[0], "wm-embed"), dir, quick);
+  if (want("remesh")) bench_remesh(remesh_input);
   std::system(("rm -rf '" + dir + "'").c_str());
   return 0;
 }

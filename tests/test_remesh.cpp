@@ -118,11 +118,12 @@ double max_distance_to(const wm::Mesh& surface, const wm::Mesh& points) {
 }
 
 // The checks of issue item 1 that hold for every remesh.
-void check_valid(const wm::Mesh& input, const wm::RemeshResult& r, int levels) {
+void check_valid(const wm::Document& doc, const wm::RemeshResult& r, int levels) {
+  const wm::Mesh& input = doc.mesh;
   const wm::Hierarchy h = wm::recover_hierarchy(r.mesh);
   CHECK(h.depth() >= levels);
   CHECK(max_distance_to(input, r.mesh) <= 1e-6 * wm::bbox_diagonal(input));
-  const wm::RemeshQuality q = wm::remesh_quality(input, r.mesh, r.rewrite.face_origin);
+  const wm::RemeshQuality q = wm::remesh_quality(doc, r);
   CHECK(q.degenerate_faces == 0);
   CHECK(q.flipped_faces == 0);
   // The Rewrite says what the mesh says: each new vertex is its terms' combination.
@@ -142,12 +143,13 @@ TEST_CASE("remesh: an irregular closed surface becomes J complete levels on the 
   wm::RemeshOptions o;
   o.levels = 3;
   o.faces = 2 * in.num_faces();
-  const wm::RemeshResult r = wm::remesh_rewrite(document_of(in), o);
+  const wm::Document doc = document_of(in);
+  const wm::RemeshResult r = wm::remesh_rewrite(doc, o);
   REQUIRE(r.components.size() == 1);
   CHECK(r.components[0].remeshed);
   CHECK(r.mesh.num_faces() == r.components[0].base_faces * 64);
   CHECK(r.mesh.num_faces() >= in.num_faces());
-  check_valid(in, r, 3);
+  check_valid(doc, r, 3);
   // The same base split more often samples the same parameterization more finely: the error
   // to the input falls (by about 4 per level for a smooth surface, at least 2 here per level).
   o.faces = 0;
@@ -183,9 +185,10 @@ TEST_CASE("remesh: sharp edges kept with a feature angle; the cube is reproduced
   wm::RemeshOptions o;
   o.levels = 3;
   o.feature_angle_degrees = 45;
-  const wm::RemeshResult r = wm::remesh_rewrite(document_of(in), o);
+  const wm::Document doc = document_of(in);
+  const wm::RemeshResult r = wm::remesh_rewrite(doc, o);
   REQUIRE(r.components[0].remeshed);
-  check_valid(in, r, 3);
+  check_valid(doc, r, 3);
   // Every output face lies in one side of the cube: its vertices share a coordinate at 0 or 1.
   std::size_t crossing = 0;
   for (std::size_t f = 0; f < r.mesh.num_faces(); ++f) {
@@ -217,9 +220,10 @@ TEST_CASE("remesh: an open surface keeps its boundary on the input boundary") {
   }
   wm::RemeshOptions o;
   o.levels = 2;
-  const wm::RemeshResult r = wm::remesh_rewrite(document_of(in), o);
+  const wm::Document doc = document_of(in);
+  const wm::RemeshResult r = wm::remesh_rewrite(doc, o);
   REQUIRE(r.components[0].remeshed);
-  check_valid(in, r, 2);
+  check_valid(doc, r, 2);
   // The input's boundary is the square's border; so is every output boundary vertex.
   double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
   for (std::size_t v = 0; v < in.num_vertices(); ++v)
@@ -289,11 +293,12 @@ TEST_CASE("remesh: a single triangle is its own base") {
   t.faces = {0, 1, 2};
   wm::RemeshOptions o;
   o.levels = 3;
-  const wm::RemeshResult r = wm::remesh_rewrite(document_of(t), o);
+  const wm::Document doc = document_of(t);
+  const wm::RemeshResult r = wm::remesh_rewrite(doc, o);
   REQUIRE(r.components[0].remeshed);
   CHECK(r.components[0].base_faces == 1);
   CHECK(r.mesh.num_faces() == 64);
-  check_valid(t, r, 3);
+  check_valid(doc, r, 3);
 }
 
 TEST_CASE("wm-remesh: a real mesh remeshed, marked with defaults and detected; real detail at the marked level") {

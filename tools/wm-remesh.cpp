@@ -112,7 +112,7 @@ int main(int argc, char** argv) {
       }
       wmcli::write_output(out, o);
       if (common.json) {
-        const wm::RemeshQuality q = wm::remesh_quality(doc.mesh, r.mesh, r.rewrite.face_origin);
+        const wm::RemeshQuality q = wm::remesh_quality(doc, r);
         const wm::Comparison cmp = wm::compare_meshes(doc.mesh, r.mesh, {}, name, out);
         json[i] = report_json(name, out, r, &cmp, q);
       }

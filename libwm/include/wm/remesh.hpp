@@ -79,15 +79,15 @@ struct RemeshResult {
 // when no component at all can be remeshed (the reasons of every component in the message).
 RemeshResult remesh_rewrite(const Document& doc, const RemeshOptions& options = {});
 
-// Quality figures of an output mesh against the input surface, for reports and tests.
+// Quality figures of a remesh of `doc`, for reports and tests.
 struct RemeshQuality {
-  std::size_t flipped_faces = 0;      // normal opposite to the input normal where it lies
+  std::size_t flipped_faces = 0;      // normal opposite to the interpolated input normal
   std::size_t degenerate_faces = 0;   // area ≤ 1e-12 · diagonal²
   std::vector<std::size_t> min_angle_histogram;  // 9 bins of 10° of each face's smallest angle
 };
 
-// Flipped faces are judged against the normal of the input face found for each output face's
-// first vertex (RemeshResult keeps no other record): `origin_faces` = Rewrite::face_origin.
-RemeshQuality remesh_quality(const Mesh& input, const Mesh& output, const std::vector<std::uint32_t>& origin_faces);
+// Per face of r.rewrite: its normal against the sum over its corners of the input's vertex
+// normal (area-weighted face normals of doc.mesh) interpolated with the corner's weights.
+RemeshQuality remesh_quality(const Document& doc, const RemeshResult& r);
 
 }  // namespace wm

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <array>
 #include <map>
 
 #include "wm/error.hpp"
@@ -244,32 +245,56 @@ RemeshResult remesh_rewrite(const Document& doc, const RemeshOptions& o) {
   return res;
 }
 
-RemeshQuality remesh_quality(const Mesh& input, const Mesh& output, const std::vector<std::uint32_t>& origin_faces) {
+namespace {
+
+using V3 = std::array<double, 3>;
+V3 sub3(const double* a, const double* b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+V3 cross3(const V3& a, const V3& b) { return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]}; }
+double dot3(const V3& a, const V3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+// Area-weighted vertex normals of the welded input.
+std::vector<V3> vertex_normals(const Mesh& m) {
+  std::vector<V3> n(m.num_vertices(), V3{0, 0, 0});
+  for (std::size_t f = 0; f < m.num_faces(); ++f) {
+    const std::uint32_t* t = &m.faces[3 * f];
+    const V3 c = cross3(sub3(&m.positions[3 * std::size_t(t[1])], &m.positions[3 * std::size_t(t[0])]),
+                        sub3(&m.positions[3 * std::size_t(t[2])], &m.positions[3 * std::size_t(t[0])]));
+    for (int k = 0; k < 3; ++k)
+      for (std::size_t d = 0; d < 3; ++d) n[t[k]][d] += c[d];
+  }
+  return n;
+}
+
+}  // namespace
+
+RemeshQuality remesh_quality(const Document& doc, const RemeshResult& r) {
   RemeshQuality q;
   q.min_angle_histogram.assign(9, 0);
-  const double diag = bbox_diagonal(input);
-  auto vec = [](const Mesh& m, std::uint32_t a, std::uint32_t b) {
-    return std::array<double, 3>{m.positions[3 * std::size_t(b)] - m.positions[3 * std::size_t(a)],
-                                 m.positions[3 * std::size_t(b) + 1] - m.positions[3 * std::size_t(a) + 1],
-                                 m.positions[3 * std::size_t(b) + 2] - m.positions[3 * std::size_t(a) + 2]};
-  };
-  auto cross = [](const std::array<double, 3>& a, const std::array<double, 3>& b) {
-    return std::array<double, 3>{a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-  };
-  auto dot = [](const std::array<double, 3>& a, const std::array<double, 3>& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; };
-  for (std::size_t g = 0; g < output.num_faces(); ++g) {
-    const std::uint32_t* t = &output.faces[3 * g];
-    const auto n = cross(vec(output, t[0], t[1]), vec(output, t[0], t[2]));
-    const double area2 = std::sqrt(dot(n, n));
-    if (area2 <= 2e-12 * diag * diag) ++q.degenerate_faces;
-    if (g < origin_faces.size() && origin_faces[g] < input.num_faces()) {
-      const std::uint32_t* s = &input.faces[3 * std::size_t(origin_faces[g])];
-      if (dot(n, cross(vec(input, s[0], s[1]), vec(input, s[0], s[2]))) <= 0) ++q.flipped_faces;
+  const double diag = bbox_diagonal(doc.mesh);
+  const std::vector<V3> vn = vertex_normals(doc.mesh);
+  const Rewrite& w = r.rewrite;
+  std::vector<V3> corner_normal(w.num_vertices(), V3{0, 0, 0});
+  for (std::size_t i = 0; i < w.num_vertices(); ++i)
+    for (std::uint32_t k = w.offsets[i]; k < w.offsets[i + 1]; ++k) {
+      const V3& n = vn[doc.welded_of_source[w.sources[k]]];
+      const double l = std::sqrt(dot3(n, n));
+      if (l > 0)
+        for (std::size_t d = 0; d < 3; ++d) corner_normal[i][d] += w.weights[k] * n[d] / l;
     }
+  for (std::size_t g = 0; g < w.num_faces(); ++g) {
+    const std::uint32_t* t = &w.faces[3 * g];
+    const double* p[3] = {&w.positions[3 * std::size_t(t[0])], &w.positions[3 * std::size_t(t[1])],
+                          &w.positions[3 * std::size_t(t[2])]};
+    const V3 n = cross3(sub3(p[1], p[0]), sub3(p[2], p[0]));
+    if (std::sqrt(dot3(n, n)) <= 2e-12 * diag * diag) ++q.degenerate_faces;
+    V3 ref{0, 0, 0};
+    for (int k = 0; k < 3; ++k)
+      for (std::size_t d = 0; d < 3; ++d) ref[d] += corner_normal[t[k]][d];
+    if (dot3(n, ref) <= 0) ++q.flipped_faces;
     double min_angle = M_PI;
     for (int k = 0; k < 3; ++k) {
-      const auto a = vec(output, t[k], t[(k + 1) % 3]), b = vec(output, t[k], t[(k + 2) % 3]);
-      min_angle = std::min(min_angle, std::atan2(std::sqrt(dot(cross(a, b), cross(a, b))), dot(a, b)));
+      const V3 a = sub3(p[(k + 1) % 3], p[k]), b = sub3(p[(k + 2) % 3], p[k]);
+      min_angle = std::min(min_angle, std::atan2(std::sqrt(dot3(cross3(a, b), cross3(a, b))), dot3(a, b)));
     }
     ++q.min_angle_histogram[std::min<std::size_t>(8, std::size_t(min_angle * 180 / M_PI / 10))];
   }

@@ -349,3 +349,28 @@ TEST_CASE("wm-remesh: a real mesh remeshed, marked with defaults and detected; r
   const double mark = wm::compare_meshes(doc.mesh, mk.mesh, {20000, 1}).mrms_percent;
   CHECK(resub >= 10 * mark);
 }
+
+TEST_CASE("wm-remesh: exit codes and messages for bad input; stdin to stdout") {
+  const std::string dir = wmtest::temp_dir();
+  {
+    std::ofstream(dir + "/empty.obj") << "v 0 0 0\nv 1 0 0\n";
+    std::ofstream(dir + "/twisted.obj") << "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nf 1 2 3\nf 1 2 4\n";
+    std::ofstream(dir + "/quad.obj") << "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\n";
+  }
+  auto r = wmtest::run(wmtest::tool("wm-remesh") + " '" + dir + "/empty.obj' -o '" + dir + "/out.obj'");
+  CHECK(r.status == 3);
+  CHECK(r.err.find("empty.obj: nothing could be remeshed: no faces") != std::string::npos);
+  r = wmtest::run(wmtest::tool("wm-remesh") + " '" + dir + "/twisted.obj' -o '" + dir + "/out.obj'");
+  CHECK(r.status == 3);
+  CHECK(r.err.find("inconsistently oriented faces 0 and 1") != std::string::npos);
+  CHECK_FALSE(std::ifstream(dir + "/out.obj").good());  // no partial output
+  r = wmtest::run(wmtest::tool("wm-remesh") + " --levels 9 '" + dir + "/quad.obj'");
+  CHECK(r.status == 2);
+  // A two-face quad: one boundary collapse leaves a one-face base, 4^3 faces after the splits,
+  // read from stdin and written to stdout.
+  r = wmtest::run(wmtest::tool("wm-remesh") + " -q --levels 3 < '" + dir + "/quad.obj' | " + wmtest::tool("wm-analyze") +
+                  " --info");
+  CHECK(r.status == 0);
+  CHECK(r.out.find("J = 3 levels") != std::string::npos);
+  CHECK(r.out.find("      3        45        64") != std::string::npos);
+}

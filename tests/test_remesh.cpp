@@ -251,6 +251,21 @@ TEST_CASE("remesh: an open surface keeps its boundary on the input boundary") {
   CHECK(off == 0);
 }
 
+TEST_CASE("remesh: boundary corners kept with a feature angle") {
+  const wm::Mesh in = wmtest::grid_patch(12);  // flat: only the corners can be lost
+  wm::RemeshOptions o;
+  o.levels = 2;
+  o.feature_angle_degrees = 30;
+  const wm::Document doc = document_of(in);
+  const wm::RemeshResult r = wm::remesh_rewrite(doc, o);
+  REQUIRE(r.components[0].remeshed);
+  check_valid(doc, r, 2);
+  CHECK(wm::compare_meshes(in, r.mesh, {20000, 1}).hausdorff < 1e-9);
+  o.feature_angle_degrees = 0;
+  const wm::RemeshResult cut = wm::remesh_rewrite(doc, o);
+  CHECK(wm::compare_meshes(in, cut.mesh, {20000, 1}).hausdorff > 1e-3);
+}
+
 TEST_CASE("remesh: what cannot be remeshed is passed through and reported") {
   // A good component and a non-manifold one (three faces on one edge).
   wm::Mesh in = bumpy_irregular_sphere();

@@ -45,8 +45,9 @@ struct RemeshOptions {
   // else faces > 0: the output face count (base = faces / 4^J); else about the input's count.
   std::size_t base_faces = 0;
   std::size_t faces = 0;
-  // Edges whose dihedral angle (between face normals) exceeds this many degrees are features;
-  // ≤ 0 or ≥ 180: none.
+  // Edges whose dihedral angle (between face normals) exceeds this many degrees are features,
+  // and so are the vertices where a feature path (boundary, seam, sharp edge) turns by more than
+  // it (corners, never removed); ≤ 0 or ≥ 180: neither.
   double feature_angle_degrees = 0;
   int smoothing_iterations = 0;       // step 5 sweeps; 0 = none (default: it costs accuracy, docs/remesh.md)
 };

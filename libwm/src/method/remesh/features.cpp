@@ -121,6 +121,29 @@ void check_vertex_fans(const Mesh& m, Features& out) {
   }
 }
 
+// With a feature angle, a vertex where its feature path (a boundary, a seam, a sharp edge) turns
+// by more than that angle is a corner: never removed, so the path keeps its shape.
+void lock_corners(const Mesh& m, double feature_angle, Features& out) {
+  if (!(feature_angle > 0 && feature_angle < 180)) return;
+  const double cos_limit = std::cos(feature_angle * M_PI / 180);
+  std::vector<std::array<std::uint32_t, 2>> ends(m.num_vertices(), {kNone, kNone});
+  for (std::uint64_t key : out.edges) {
+    const std::uint32_t a = std::uint32_t(key >> 32), b = std::uint32_t(key);
+    if (out.count[a] == 2) ends[a][ends[a][0] == kNone ? 0 : 1] = b;
+    if (out.count[b] == 2) ends[b][ends[b][0] == kNone ? 0 : 1] = a;
+  }
+  for (std::size_t v = 0; v < m.num_vertices(); ++v) {
+    if (out.count[v] != 2 || ends[v][1] == kNone) continue;
+    double d0[3], d1[3], l0 = 0, l1 = 0, dp = 0;
+    for (std::size_t k = 0; k < 3; ++k) {
+      d0[k] = m.positions[3 * v + k] - m.positions[3 * std::size_t(ends[v][0]) + k];
+      d1[k] = m.positions[3 * std::size_t(ends[v][1]) + k] - m.positions[3 * v + k];
+      l0 += d0[k] * d0[k], l1 += d1[k] * d1[k], dp += d0[k] * d1[k];
+    }
+    if (dp < cos_limit * std::sqrt(l0 * l1)) out.count[v] = 255;
+  }
+}
+
 }  // namespace
 
 Features find_features(const Mesh& mesh, const std::vector<std::uint32_t>& source_faces, double feature_angle_degrees) {
@@ -133,6 +156,7 @@ Features find_features(const Mesh& mesh, const std::vector<std::uint32_t>& sourc
   out.boundary.assign(mesh.num_vertices(), 0);
   classify_edges(mesh, source_faces, feature_angle_degrees, out);
   check_vertex_fans(mesh, out);
+  lock_corners(mesh, feature_angle_degrees, out);
   return out;
 }
 

@@ -180,7 +180,7 @@ TEST_CASE("remesh: the same bytes for any thread count") {
   CHECK(a.bytes == b.bytes);
 }
 
-TEST_CASE("remesh: sharp edges kept with a feature angle; the cube is reproduced exactly") {
+TEST_CASE("remesh: sharp edges kept with a feature angle make the cube exact") {
   const wm::Mesh in = jittered_cube(8, 3);
   wm::RemeshOptions o;
   o.levels = 3;
@@ -316,7 +316,7 @@ TEST_CASE("remesh: a single triangle is its own base") {
   check_valid(doc, r, 3);
 }
 
-TEST_CASE("wm-remesh: a real mesh remeshed, marked with defaults and detected; real detail at the marked level") {
+TEST_CASE("wm-remesh: a real mesh remeshed then marked with defaults and detected with real detail at the marked level") {
   if (!wmtest::have_shared_data()) {
     FAIL("shared data missing");
     return;
@@ -365,7 +365,7 @@ TEST_CASE("wm-remesh: a real mesh remeshed, marked with defaults and detected; r
   CHECK(resub >= 10 * mark);
 }
 
-TEST_CASE("wm-remesh: exit codes and messages for bad input; stdin to stdout") {
+TEST_CASE("wm-remesh: exit codes and messages for bad input and stdin to stdout") {
   const std::string dir = wmtest::temp_dir();
   {
     std::ofstream(dir + "/empty.obj") << "v 0 0 0\nv 1 0 0\n";

@@ -19,10 +19,10 @@
 //   4. each output vertex, a (base face, dyadic barycentric) pair, is mapped back through the
 //      records, newest first, to an (input face, barycentric) pair: its position and every
 //      per-vertex datum are that barycentric combination of the face's corners;
-//   5. parameterization smoothing: each output vertex not on a base edge's feature is moved, in
-//      the parameter domain, towards the mean of its neighbours (a few Jacobi sweeps inside each
-//      base face and across base edges by unfolding the neighbouring base face), so base edges
-//      leave no kinks.
+//   5. optional smoothing (smoothing_iterations, default 0): Jacobi sweeps of tangential
+//      relaxation on the input surface; a vertex not at a base vertex or on a feature base edge
+//      moves halfway to the mean of its neighbours and is put back at the closest point of the
+//      input faces near it in its chart (docs/remesh.md has its measured cost in accuracy).
 //
 // The result is a Rewrite (wm/rewrite.hpp): rewrite_document writes it in any format with its
 // attributes interpolated. Components (vertex-connected) are remeshed independently; one that

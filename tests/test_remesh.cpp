@@ -168,6 +168,7 @@ TEST_CASE("remesh: the same bytes for any thread count") {
   wm::RemeshOptions o;
   o.levels = 2;
   o.smoothing_iterations = 2;  // the parallel sweeps too
+  o.flip_repair_rounds = 2;
   wm::Output a, b;
   {
     wm::ThreadLimit one(1);
@@ -249,6 +250,25 @@ TEST_CASE("remesh: an open surface keeps its boundary on the input boundary") {
   }
   CHECK(boundary >= 4 * 16 / 2);
   CHECK(off == 0);
+}
+
+TEST_CASE("remesh: flip repair removes flipped faces of a real mesh without losing accuracy") {
+  REQUIRE(wmtest::have_shared_data());
+  const wm::Document doc = wm::read_document_file(wmtest::shared_data() + "/common-3d-test-models/alligator.obj");
+  wm::RemeshOptions o;
+  o.levels = 4;
+  o.faces = 2 * doc.mesh.num_faces();
+  const wm::RemeshResult plain = wm::remesh_rewrite(doc, o);
+  o.flip_repair_rounds = 3;
+  const wm::RemeshResult repaired = wm::remesh_rewrite(doc, o);
+  const wm::RemeshQuality q0 = wm::remesh_quality(doc, plain), q1 = wm::remesh_quality(doc, repaired);
+  CHECK(q0.flipped_faces > 0);
+  CHECK(q1.flipped_faces * 2 < q0.flipped_faces);
+  CHECK(q1.degenerate_faces == 0);
+  CHECK(max_distance_to(doc.mesh, repaired.mesh) <= 1e-6 * wm::bbox_diagonal(doc.mesh));
+  const double e0 = wm::compare_meshes(doc.mesh, plain.mesh, {20000, 1}).mrms_percent;
+  const double e1 = wm::compare_meshes(doc.mesh, repaired.mesh, {20000, 1}).mrms_percent;
+  CHECK(e1 <= 1.05 * e0);
 }
 
 TEST_CASE("remesh: boundary corners kept with a feature angle") {

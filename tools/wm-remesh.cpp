@@ -72,6 +72,10 @@ int main(int argc, char** argv) {
   app.add_option("--smoothing", options.smoothing_iterations, "Parameterization smoothing sweeps (0 = none)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  app.add_option("--repair-flips", options.flip_repair_rounds,
+                 "Rounds of local relaxation around faces that face away from the input (0 = none)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
 
   return wmcli::run(kTool, app, argc, argv, common, [&]() {
     auto inputs = wmcli::input_paths(common);

@@ -50,6 +50,10 @@ struct RemeshOptions {
   // it (corners, never removed); ≤ 0 or ≥ 180: neither.
   double feature_angle_degrees = 0;
   int smoothing_iterations = 0;       // step 5 sweeps; 0 = none (default: it costs accuracy, docs/remesh.md)
+  // Flip repair rounds after step 5: the vertices of faces whose normal opposes the input's
+  // interpolated normal, and their neighbours, get two relaxation sweeps per round (the others
+  // stay). 0 = none (default: it helps smooth meshes and costs accuracy on protrusions).
+  int flip_repair_rounds = 0;
 };
 
 // What happened to one vertex-connected component.

@@ -88,6 +88,12 @@ SurfacePoint map_to_input(const Simplified& s, SurfacePoint p);
 void smooth_on_surface(const Mesh& mesh, const Features& features, const Mesh& split, const std::vector<char>& frozen,
                        int iterations, std::vector<SurfacePoint>& points);
 
+// Flip repair: up to `rounds` times, the vertices of output faces whose normal opposes the
+// input's interpolated vertex normal, and their neighbours, get two sweeps of the relaxation
+// above (the others stay). Returns the flipped faces left.
+std::size_t repair_flips(const Mesh& mesh, const Features& features, const Mesh& split, const std::vector<char>& frozen,
+                         int rounds, std::vector<SurfacePoint>& points);
+
 // Steps 3-4 for the base `base_face_ids` (alive face ids, in base order) split `levels` times by
 // subdivide_midpoint into `split` (its faces come 4^levels per base face, in base order): a point
 // of the base per vertex of `split`, mapped to the input. frozen[v] is set for base vertices and

@@ -29,6 +29,7 @@ void validate(const RemeshOptions& o) {
   if (o.levels < 0 || o.levels > 8) throw UsageError("remesh: levels must be in [0, 8]");
   if (!std::isfinite(o.feature_angle_degrees)) throw UsageError("remesh: the feature angle must be a number");
   if (o.smoothing_iterations < 0) throw UsageError("remesh: smoothing iterations must be ≥ 0");
+  if (o.flip_repair_rounds < 0) throw UsageError("remesh: flip repair rounds must be ≥ 0");
 }
 
 // Base faces wanted per component: the total shared by face count, at least 1.
@@ -236,6 +237,7 @@ RemeshResult remesh_rewrite(const Document& doc, const RemeshOptions& o) {
   std::vector<SurfacePoint> pts = place_vertices(s, base_face_ids, split, o.levels, frozen);
   res.times.map = since(t);
   smooth_on_surface(doc.mesh, f, split, frozen, o.smoothing_iterations, pts);
+  if (o.flip_repair_rounds > 0) repair_flips(doc.mesh, f, split, frozen, o.flip_repair_rounds, pts);
   for (SurfacePoint& p : pts) p = clean(p);
   res.times.smooth = since(t);
   Built b = build_rewrite(doc, f, s, split, base_face_ids, pts, o.levels, res.components);

@@ -147,4 +147,51 @@ void smooth_on_surface(const Mesh& mesh, const Features& features, const Mesh& s
   }
 }
 
+std::size_t repair_flips(const Mesh& mesh, const Features& features, const Mesh& split, const std::vector<char>& frozen,
+                         int rounds, std::vector<SurfacePoint>& points) {
+  // The input's area-weighted vertex normals, interpolated at each point.
+  std::vector<Vec3> vn(mesh.num_vertices(), Vec3{0, 0, 0});
+  for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
+    const std::uint32_t* t = &mesh.faces[3 * f];
+    const Vec3 a = mesh.vertex(t[0]), e1 = sub(mesh.vertex(t[1]), a), e2 = sub(mesh.vertex(t[2]), a);
+    const Vec3 c{e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+    for (int k = 0; k < 3; ++k)
+      for (std::size_t d = 0; d < 3; ++d) vn[t[k]][d] += c[d];
+  }
+  const Csr nbr = vertex_neighbours(split);
+  std::size_t flipped = 0;
+  for (int round = 0; round <= rounds; ++round) {
+    const std::size_t nv = split.num_vertices();
+    std::vector<Vec3> pos(nv), normal(nv, Vec3{0, 0, 0});
+    for (std::size_t v = 0; v < nv; ++v) {
+      pos[v] = position(mesh, points[v]);
+      for (std::size_t q = 0; q < 3; ++q) {
+        const Vec3& n = vn[mesh.faces[3 * std::size_t(points[v].face) + q]];
+        const double l = std::sqrt(dot(n, n));
+        if (l > 0)
+          for (std::size_t d = 0; d < 3; ++d) normal[v][d] += points[v].bary[q] * n[d] / l;
+      }
+    }
+    std::vector<char> mask(nv, 1);
+    flipped = 0;
+    for (std::size_t g = 0; g < split.num_faces(); ++g) {
+      const std::uint32_t* t = &split.faces[3 * g];
+      const Vec3 e1 = sub(pos[t[1]], pos[t[0]]), e2 = sub(pos[t[2]], pos[t[0]]);
+      const Vec3 c{e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+      Vec3 ref{0, 0, 0};
+      for (int k = 0; k < 3; ++k)
+        for (std::size_t d = 0; d < 3; ++d) ref[d] += normal[t[k]][d];
+      if (dot(c, ref) > 0) continue;
+      ++flipped;
+      for (int k = 0; k < 3; ++k) {
+        mask[t[k]] = frozen[t[k]];
+        for (std::uint32_t j = nbr.first[t[k]]; j < nbr.first[t[k] + 1]; ++j) mask[nbr.items[j]] = frozen[nbr.items[j]];
+      }
+    }
+    if (flipped == 0 || round == rounds) break;
+    smooth_on_surface(mesh, features, split, mask, 2, points);
+  }
+  return flipped;
+}
+
 }  // namespace wm::detail::remesh

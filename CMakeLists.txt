@@ -67,6 +67,12 @@ add_library(wm
   libwm/src/method/keymap.cpp
   libwm/src/method/embed.cpp
   libwm/src/method/detect.cpp
+  # method/remesh: any triangle mesh to a semi-regular one (wm/remesh.hpp, docs/remesh.md)
+  libwm/src/method/remesh/features.cpp
+  libwm/src/method/remesh/simplify.cpp
+  libwm/src/method/remesh/map.cpp
+  libwm/src/method/remesh/smooth.cpp
+  libwm/src/method/remesh/remesh.cpp
   # attack: position attacks, topology attacks
   libwm/src/attack/position.cpp
   libwm/src/attack/topology.cpp
@@ -96,7 +102,7 @@ target_link_libraries(wm_cli PUBLIC wm CLI11::CLI11)
 target_compile_options(wm_cli PRIVATE ${WM_WARNINGS})
 target_compile_definitions(wm_cli PUBLIC WM_VERSION="${PROJECT_VERSION}")
 
-set(WM_TOOLS wm-normalize wm-analyze wm-synthesize wm-embed wm-detect wm-attack wm-compare)
+set(WM_TOOLS wm-normalize wm-analyze wm-synthesize wm-embed wm-detect wm-attack wm-compare wm-remesh)
 foreach(tool ${WM_TOOLS})
   add_executable(${tool} tools/${tool}.cpp)
   target_link_libraries(${tool} PRIVATE wm_cli)
@@ -157,6 +163,8 @@ if(WM_BUILD_TESTS)
   wm_add_test(test_compare)
   wm_add_test(test_bulk)
   wm_add_test(test_experiments)
+  wm_add_test(test_remesh)
+  add_dependencies(test_remesh wm-remesh wm-analyze wm-embed wm-detect wm-compare)  # it runs the programs
   # A consumer project (examples/consumer) built against the installed package.
   add_test(NAME "package: examples/consumer builds against find_package(wm CONFIG) and marks a mesh"
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/consumer_test.sh ${CMAKE_CURRENT_BINARY_DIR}

@@ -27,6 +27,7 @@
 #include "wm/document.hpp"
 #include "wm/watermark.hpp"
 #include "wm/hierarchy.hpp"
+#include "wm/pipeline.hpp"
 #include "wm/subdivide.hpp"
 #include "wm/threads.hpp"
 #include "wm/wavelet.hpp"
@@ -140,10 +141,7 @@ void bench_multires(const wm::Mesh& mesh) {
 }
 
 wm::Stream stream_of(const wm::Mesh& mesh) {
-  wm::Stream s;
-  s.source = wm::read_document(wm::write_mesh(mesh, wm::Format::ply).bytes, "bench.ply");
-  s.positions = s.source.mesh.positions;
-  return s;
+  return wm::stream_of_document(wm::read_document(wm::write_mesh(mesh, wm::Format::ply).bytes, "bench.ply"));
 }
 
 void bench_watermark(const wm::Mesh& mesh) {
@@ -151,18 +149,14 @@ void bench_watermark(const wm::Mesh& mesh) {
   const double nf = double(mesh.num_faces());
   wm::Stream s0 = stream_of(mesh);
   wm::Stream s;
+  std::vector<double> marked_positions;
   double t_embed = best_of(3, [&] {
     s = s0;
-    s.pose = wm::compute_pose(wm::Mesh{s.positions, s.source.mesh.faces});
-    s.positions = wm::apply_pose(*s.pose, s.positions);
-    wm::analyze_stream(s);
-    wm::mark_stream(s, "bench key", wm::MarkOptions{});
-    s.positions = wm::synthesize_positions(s);
-    s.positions = wm::positions_in_source_pose(s);
+    marked_positions = wm::mark_document(s, "bench key", wm::MarkOptions{}).positions;
   });
   print_rate("embed (normalize, analyze, mark, synthesize)", nf, t_embed);
   wm::Stream marked = s0;
-  marked.positions = s.positions;
+  marked.positions = marked_positions;
   std::unique_ptr<wm::StreamDetector> det;
   double t_setup = best_of(3, [&] { det = std::make_unique<wm::StreamDetector>(marked, wm::DetectStreamOptions{}); });
   wm::Verdict v;
@@ -252,8 +246,11 @@ int main(int argc, char** argv) {
     std::string a = argv[i];
     if (a == "--quick") quick = true;
     else if (a == "--threads" && i + 1 < argc) threads = std::atoi(argv[++i]);
-    else if (a == "--help") {
-      std::printf("usage: wm-bench [--quick] [--threads N] [io] [multires] [watermark] [attacks] [bulk]\n");
+    else if (a == "--version") {
+      std::printf("wm-bench %s\n", WM_VERSION);
+      return 0;
+    } else if (a == "--help") {
+      std::printf("usage: wm-bench [--quick] [--threads N] [--version] [io] [multires] [watermark] [attacks] [bulk]\n");
       return 0;
     } else sections.push_back(a);
   }

@@ -108,10 +108,14 @@ TEST_CASE("tools: several inputs in parallel with --out-dir, several without it 
   std::string dir = wmtest::temp_dir();
   wmtest::write_bytes(dir + "/a.obj", wmtest::read_bytes(sample()));
   wmtest::write_bytes(dir + "/b.obj", wmtest::read_bytes(sample()));
+  // The folder does not exist yet: it is created (with its parents).
   auto r = run(tool("wm-normalize") + " --threads 2 " + q(dir + "/a.obj") + " " + q(dir + "/b.obj") + " --out-dir " +
                q(dir + "/out"));
-  CHECK(r.status == 4);  // the folder does not exist yet
-  run("mkdir " + q(dir + "/out"));
+  CHECK(r.status == 0);
+  CHECK(wmtest::list_dir(dir + "/out") == std::vector<std::string>{"a.wmc", "b.wmc"});
+  r = run(tool("wm-normalize") + " " + q(dir + "/a.obj") + " " + q(dir + "/b.obj") + " --out-dir " + q(dir + "/deep/er/out"));
+  CHECK(r.status == 0);
+  CHECK(wmtest::list_dir(dir + "/deep/er/out") == std::vector<std::string>{"a.wmc", "b.wmc"});
   r = run(tool("wm-normalize") + " " + q(dir + "/a.obj") + " " + q(dir + "/b.obj") + " --out-dir " + q(dir + "/out"));
   CHECK(r.status == 0);
   CHECK(wmtest::list_dir(dir + "/out") == std::vector<std::string>{"a.wmc", "b.wmc"});

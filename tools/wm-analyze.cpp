@@ -1,17 +1,28 @@
 // wm-analyze: recover the subdivision hierarchy and compute the lazy wavelet coefficients
-// (paper §4.1; design.md §1-3). Thin: parse, call libwm, report.
+// (paper §4.1; docs/hierarchy.md, docs/wavelet.md). Thin: parse, call libwm, report.
 #include <cstdio>
-#include <mutex>
 #include <sstream>
 
 #include "cli.hpp"
 #include "wm/error.hpp"
-#include "wm/threads.hpp"
 #include "wm/watermark.hpp"
 
 namespace {
 
-const char* kTool = "wm-analyze";
+const wmcli::ToolInfo kInfo{
+    "wm-analyze",
+    "recover the subdivision hierarchy and the wavelet coefficients of meshes",
+    "Recover the 1-to-4 subdivision hierarchy of a semi-regular mesh from its connectivity and compute the lazy "
+    "wavelet coefficients of every level (paper §4.1). Input: a .wmc from wm-normalize, or a mesh file (then analysed "
+    "in its own coordinates). Output: a .wmc stream, the second stage of the staged chain. --info prints the levels "
+    "instead (a table, or one JSON line per input with --json).",
+    {{"wm-analyze --info model.obj", "How many levels a mesh has, with vertex, face and coefficient counts."},
+     {"wm-analyze --info --json assets/*.glb", "The same, one JSON line per file, then a summary line."},
+     {"wm-normalize model.obj | wm-analyze -o model.wmc", "The second stage of the staged chain."}},
+    false,
+    true,
+    "analysed",
+    ""};
 
 struct LevelRow {
   int level;
@@ -40,8 +51,7 @@ std::vector<LevelRow> level_table(const wm::Stream& s) {
 
 std::string info_json(const std::string& file, const wm::Stream& s) {
   std::ostringstream o;
-  o << "{\"tool\":\"wm-analyze\",\"version\":\"" << WM_VERSION << "\",\"file\":" << wmcli::json_string(file)
-    << ",\"levels\":" << s.hierarchy->depth() << ",\"per_level\":[";
+  o << wmcli::json_head(file) << ",\"levels\":" << s.hierarchy->depth() << ",\"per_level\":[";
   bool first = true;
   for (const LevelRow& r : level_table(s)) {
     o << (first ? "" : ",") << "{\"level\":" << r.level << ",\"vertices\":" << r.vertices << ",\"faces\":" << r.faces
@@ -74,50 +84,43 @@ std::string info_text(const std::string& file, const wm::Stream& s) {
   return o.str();
 }
 
+wmcli::Result analyze_one(const wmcli::Session& session, const wmcli::Input& in, const wm::AnalyzeOptions& options,
+                          bool info, bool json) {
+  wm::Stream s = wmcli::read_stream(in.path);
+  wm::analyze_stream(s, options);
+  for (const auto& w : s.source.warnings) wmcli::warn(in.name + ": " + w);
+  wmcli::Result r;
+  if (info) {
+    if (json) r.json = info_json(in.name, s);
+    else r.text = info_text(in.name, s);
+    return r;
+  }
+  wmcli::info(in.name + ": " + std::to_string(s.hierarchy->depth()) + " levels");
+  const wmcli::Destination dest = session.destination(in, wm::Format::wmc, wm::Format::wmc);
+  if (dest.format != wm::Format::wmc) throw wm::UsageError("wm-analyze writes .wmc streams (use wm-synthesize for meshes)");
+  wmcli::write_output(dest.path, wm::write_wmc(s));
+  return r;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Recover the 1-to-4 subdivision hierarchy of a semi-regular mesh from its connectivity and compute the "
-               "lazy wavelet coefficients of every level (paper §4.1). Input: a .wmc from wm-normalize, or a mesh file "
-               "(then analysed in its own coordinates). Output: a .wmc stream.",
-               kTool};
+  CLI::App app{kInfo.description, kInfo.name};
   wmcli::Common common;
   wm::AnalyzeOptions options;
   bool info = false;
-  wmcli::add_common(app, common);
-  app.add_option("--levels", options.max_levels, "Recover at most this many levels (default: as many as exist)")
-      ->check(CLI::Range(1, 64));
+  wmcli::add_common(app, common, kInfo);
+  app.add_option("--levels", options.max_levels, "Recover at most this many levels")->check(CLI::Range(1, 64));
   app.add_flag("--relaxed", options.relaxed, "Accept cropped or damaged meshes: keep every coefficient whose odd vertex "
                                              "and parents survive, and report the coverage per level");
   app.add_flag("--info", info, "Print levels, vertex, face and coefficient counts, coverage and ambiguities instead "
                                "of writing a stream");
 
-  return wmcli::run(kTool, app, argc, argv, common, [&]() {
-    auto inputs = wmcli::input_paths(common);
-    if (info && (!common.output.empty() || !common.out_dir.empty()))
-      throw wm::UsageError("--info prints a report and writes no stream: drop -o/--out-dir");
-    wm::Format format = wmcli::output_format(common, wm::Format::wmc);
-    if (!info && format != wm::Format::wmc) throw wm::UsageError("wm-analyze writes .wmc streams (use wm-synthesize for meshes)");
+  return wmcli::run(kInfo, app, argc, argv, common, [&]() {
     if (!info && common.json) throw wm::UsageError("--json goes with --info");
-    if (!info) wmcli::check_distinct_outputs(common, inputs, format);
-    std::vector<std::string> reports(inputs.size());
-    std::mutex log;
-    int status = wmcli::for_each_input(kTool, inputs.size(), [&](std::size_t i) {
-      const std::string name = wmcli::display_name(inputs[i]);
-      wm::Stream s = wmcli::read_stream(inputs[i]);
-      wm::analyze_stream(s, options);
-      if (!common.quiet) {
-        std::lock_guard<std::mutex> lock(log);
-        for (const auto& w : s.source.warnings) wmcli::warn(kTool, name + ": " + w);
-      }
-      if (info) {
-        reports[i] = common.json ? info_json(name, s) + "\n" : info_text(name, s);
-        return;
-      }
-      wmcli::info(common, kTool, name + ": " + std::to_string(s.hierarchy->depth()) + " levels");
-      wmcli::write_output(wmcli::output_path(common, inputs[i], format, inputs.size()), wm::write_wmc(s));
-    });
-    for (const auto& r : reports) std::fputs(r.c_str(), stdout);
-    return status;
+    if (!info && !common.format.empty() && common.format != "wmc")
+      throw wm::UsageError("wm-analyze writes .wmc streams (use wm-synthesize for meshes)");
+    wmcli::Session session(kInfo, common, info ? wmcli::Natural::none : wmcli::Natural::stream);
+    return session.each([&](const wmcli::Input& in) { return analyze_one(session, in, options, info, common.json); });
   });
 }

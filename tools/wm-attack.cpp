@@ -1,7 +1,8 @@
-// wm-attack: the attacks of cli.md (docs/attacks.md). Thin: parse the attack (or a chain of
-// them), call libwm (wm/attack.hpp), write the document back in the input's format unless -o or
-// --format says otherwise: with only the positions changed (design.md §11), or, after an attack
-// that changes the topology, rebuilt by wm::rewrite_document (wm/rewrite.hpp).
+// wm-attack: the attacks of docs/attacks.md. Thin: parse the attack (or a chain of them), call
+// libwm (wm/attack.hpp), write the document back in the input's format unless -o or --format
+// says otherwise: with only the positions changed, or, after an attack that changes the
+// topology, rebuilt by wm::rewrite_document (wm/rewrite.hpp). The loop over inputs is the CLI
+// layer's (docs/cli.md).
 #include <array>
 #include <cstdio>
 #include <cstdlib>
@@ -12,11 +13,29 @@
 #include "cli.hpp"
 #include "wm/attack.hpp"
 #include "wm/error.hpp"
-#include "wm/threads.hpp"
 
 namespace {
 
-const char* kTool = "wm-attack";
+const wmcli::ToolInfo kInfo{
+    "wm-attack",
+    "attack meshes: noise, smoothing, quantization, similarity, cropping, re-meshing",
+    "Attack a mesh by moving its vertices (every other datum of the file is kept) or by changing its topology (the "
+    "file is rebuilt consistently, every attribute interpolated or copied). The output has the input's format (a glTF "
+    "on stdout is a GLB), unless -o's extension or --format says otherwise. Random attacks are seeded and give the "
+    "same bytes on every machine and for any thread count. crop, reorder, subdivide, simplify and draco change the "
+    "topology. chain runs several attacks in one process; a step without --seed uses the chain's seed plus its "
+    "index, from 0.",
+    {{"wm-attack noise --amplitude 0.05 --seed 1 marked.obj -o attacked.obj",
+      "Noise of 5 % of the mean edge length on every coordinate."},
+     {"wm-attack taubin --iterations 5 < m.glb | wm-attack rotate --x 22 --y 11 > attacked.glb",
+      "Attacks through a pipe, GLB in and out."},
+     {"wm-attack chain \"taubin --iterations 5\" \"noise --amplitude 0.1\" in.ply -o out.ply",
+      "Two attacks in one process."},
+     {"wm-attack --out-dir attacked/ simplify --ratio 0.5 marked/*.glb", "Half of the edges of every file."}},
+    false,
+    true,
+    "attacked",
+    ""};
 
 const char* const kAttacks[] = {"noise",     "taubin",     "laplacian", "quantize", "rotate",
                                 "scale",     "translate",  "similarity", "crop",    "reorder",
@@ -207,20 +226,12 @@ std::string first_word(const std::string& s) {
   return w;
 }
 
-std::string stem_of(const std::string& path) {
-  auto slash = path.find_last_of('/');
-  std::string b = slash == std::string::npos ? path : path.substr(slash + 1);
-  auto dot = b.find_last_of('.');
-  return dot == std::string::npos || dot == 0 ? b : b.substr(0, dot);
-}
-
 std::string report_json(const std::string& file, const std::string& output, wm::Format format,
                         const std::vector<wm::AttackReport>& reports) {
   using wmcli::json_number;
   using wmcli::json_string;
   std::ostringstream o;
-  o << "{\"tool\":\"wm-attack\",\"version\":\"" << WM_VERSION << "\",\"file\":" << json_string(file)
-    << ",\"output\":" << json_string(output == "-" ? "<stdout>" : output) << ",\"format\":\""
+  o << wmcli::json_head(file) << ",\"output\":" << json_string(output == "-" ? "<stdout>" : output) << ",\"format\":\""
     << wm::format_name(format) << "\",\"attacks\":[";
   for (std::size_t i = 0; i < reports.size(); ++i) {
     const wm::AttackReport& r = reports[i];
@@ -234,23 +245,82 @@ std::string report_json(const std::string& file, const std::string& output, wm::
   return o.str();
 }
 
+// The steps of the command line: the attack, or the quoted steps of chain; the words of chain
+// after its steps are inputs (appended to `inputs`).
+std::vector<Step> build_steps(CLI::App* chain, const std::vector<std::string>& chain_items, const Params& p,
+                              std::vector<std::string>& inputs) {
+  std::vector<Step> steps;
+  if (chain->parsed()) {
+    std::size_t i = 0;
+    for (; i < chain_items.size() && is_attack_name(first_word(chain_items[i])); ++i)
+      steps.push_back(parse_step(chain_items[i], i, p.seed));
+    for (std::size_t j = i; j < chain_items.size(); ++j) {
+      if (is_attack_name(first_word(chain_items[j])) && chain_items[j].find(' ') != std::string::npos)
+        throw wm::UsageError("chain: the attack steps must come before the inputs (\"" + chain_items[j] + "\")");
+      inputs.push_back(chain_items[j]);
+    }
+    if (steps.empty()) throw wm::UsageError("chain: give at least one quoted attack, e.g. \"taubin --iterations 5\"");
+  } else {
+    steps.push_back(make_attack(used_command(p), p, p.seed));
+  }
+  for (const Step& a : steps) std::visit([](const auto& x) { wm::validate_attack(x); }, a);
+  return steps;
+}
+
+// Applies the steps to one document: a position attack moves `mesh`; a topology attack rebuilds
+// the document in its own format and reads it back, so that the next steps (and the final
+// write) work on the new topology.
+std::vector<wm::AttackReport> apply_steps(const std::vector<Step>& steps, wm::Document& doc, wm::Mesh& mesh,
+                                          const std::string& name, const wm::ReadOptions& ro) {
+  std::vector<wm::AttackReport> reports;
+  for (const Step& a : steps) {
+    if (const auto* t = std::get_if<wm::TopologyAttack>(&a)) {
+      wm::AttackReport rep;
+      wm::Rewrite rw = wm::topology_rewrite(doc, mesh.positions, *t, &rep);
+      wm::WriteOptions same;
+      same.output_stem = "step";
+      wm::Output o = wm::rewrite_document(doc, rw, same);
+      for (const auto& w : o.warnings) wmcli::warn(w);
+      doc = wm::read_document(std::move(o.bytes), name, ro, std::move(o.sidecars));
+      mesh = doc.mesh;
+      reports.push_back(rep);
+    } else {
+      reports.push_back(wm::apply_attack(mesh, std::get<wm::Attack>(a), name));
+    }
+    wmcli::info(name + ": " + reports.back().name + " done");
+  }
+  return reports;
+}
+
+wmcli::Result attack_one(const wmcli::Session& session, const wmcli::Input& in, const std::vector<Step>& steps, bool json) {
+  // 1. Read the mesh document.
+  wm::Document doc = wmcli::read_mesh_document(
+      in.path, "wm-attack reads OBJ, PLY, OFF, STL or glTF (write the mesh with wm-synthesize first)");
+  for (const auto& w : doc.warnings) wmcli::warn(in.name + ": " + w);
+  wm::ReadOptions ro;
+  if (in.path != "-") ro.base_dir = wmcli::dir_of(in.path);
+  // 2. Attack.
+  wm::Mesh mesh = doc.mesh;
+  std::vector<wm::AttackReport> reports = apply_steps(steps, doc, mesh, in.name, ro);
+  // 3. Write in the input's format unless told otherwise.
+  const wmcli::Destination dest = session.destination(in, doc.format, doc.format);
+  if (!wm::is_mesh_format(dest.format))
+    throw wm::UsageError(std::string("wm-attack writes mesh files, not ") + wm::format_name(dest.format));
+  wm::Output o = wm::write_document(doc, mesh.positions, wmcli::write_options(dest.path, dest.format));
+  for (const auto& w : o.warnings) wmcli::warn(in.name + ": " + w);
+  wmcli::write_output(dest.path, o);
+  wmcli::Result r;
+  if (json) r.json = report_json(in.name, dest.path, dest.format, reports);
+  return r;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Attack a mesh by moving its vertices (every other datum of the file is kept) or by changing its "
-               "topology (the file is rebuilt consistently); the output has the input's format. Random attacks are seeded and give the same bytes on every machine and for "
-               "any thread count.",
-               kTool};
-  app.footer(
-      "Pipes: wm-attack taubin --iterations 5 < m.glb | wm-attack noise --amplitude 0.1 --seed 3 | "
-      "wm-attack rotate --x 22 --y 11 > attacked.glb\n"
-      "Chains run in one process: wm-attack chain \"taubin --iterations 5\" \"noise --amplitude 0.1\" IN -o OUT "
-      "(a step without --seed uses the chain's seed plus its index, from 0).\n"
-      "crop, reorder, subdivide, simplify and draco change the topology: the file is rebuilt with every "
-      "attribute interpolated or copied (docs/attacks.md).");
+  CLI::App app{kInfo.description, kInfo.name};
   wmcli::Common common;
   Params p;
-  wmcli::add_common(app, common);
+  wmcli::add_common(app, common, kInfo);
   define_attacks(app, p);
   std::vector<std::string> chain_items;
   CLI::App* chain = app.add_subcommand("chain", "Apply several attacks in order: chain \"ATTACK ARGS\" … [INPUT…]");
@@ -258,86 +328,11 @@ int main(int argc, char** argv) {
   chain->add_option("steps", chain_items, "Quoted attack steps, then the inputs");
   app.require_subcommand(1, 1);
 
-  return wmcli::run(kTool, app, argc, argv, common, [&]() {
+  return wmcli::run(kInfo, app, argc, argv, common, [&]() {
     // Every option is validated before any input is read.
-    std::vector<Step> steps;
-    std::vector<std::string> inputs_given = common.inputs;
-    if (chain->parsed()) {
-      std::size_t i = 0;
-      for (; i < chain_items.size() && is_attack_name(first_word(chain_items[i])); ++i)
-        steps.push_back(parse_step(chain_items[i], i, p.seed));
-      for (std::size_t j = i; j < chain_items.size(); ++j) {
-        if (is_attack_name(first_word(chain_items[j])) && chain_items[j].find(' ') != std::string::npos)
-          throw wm::UsageError("chain: the attack steps must come before the inputs (\"" + chain_items[j] + "\")");
-        inputs_given.push_back(chain_items[j]);
-      }
-      if (steps.empty()) throw wm::UsageError("chain: give at least one quoted attack, e.g. \"taubin --iterations 5\"");
-    } else {
-      steps.push_back(make_attack(used_command(p), p, p.seed));
-    }
-    for (const Step& a : steps) std::visit([](const auto& x) { wm::validate_attack(x); }, a);
-
     wmcli::Common c = common;
-    c.inputs = inputs_given;
-    auto inputs = wmcli::input_paths(c);
-    if (common.json && common.out_dir.empty() && (common.output.empty() || common.output == "-"))
-      throw wm::UsageError("--json prints on stdout: write the result with -o or --out-dir");
-    if (inputs.size() > 1 && common.out_dir.empty()) throw wm::UsageError("several inputs need --out-dir");
-    std::vector<std::string> json(inputs.size());
-    std::mutex log;
-    wm::parallel_each(inputs.size(), [&](std::size_t i) {
-      const std::string& path = inputs[i];
-      const std::string name = wmcli::display_name(path);
-      auto bytes = wmcli::read_input(path);
-      if (!bytes.empty() && wm::detect_format(bytes.data(), bytes.size()) == wm::Format::wmc)
-        throw wm::InputError(name, "", "a .wmc stream is not a mesh file: wm-attack reads OBJ, PLY, OFF, STL or glTF "
-                                       "(write the mesh with wm-synthesize first)");
-      wm::ReadOptions ro;
-      if (path != "-") {
-        auto slash = path.find_last_of('/');
-        ro.base_dir = slash == std::string::npos ? "." : path.substr(0, slash);
-      }
-      wm::Document doc = wm::read_document(std::move(bytes), name, ro);
-      wm::Mesh mesh = doc.mesh;
-      std::vector<wm::AttackReport> reports;
-      std::vector<std::string> step_warnings;
-      for (const Step& a : steps) {
-        if (const auto* t = std::get_if<wm::TopologyAttack>(&a)) {
-          // Rebuild the document in its own format and read it back: the next steps (and the
-          // final write) work on the new topology.
-          wm::AttackReport rep;
-          wm::Rewrite rw = wm::topology_rewrite(doc, mesh.positions, *t, &rep);
-          wm::WriteOptions same;
-          same.output_stem = "step";
-          wm::Output o = wm::rewrite_document(doc, rw, same);
-          for (auto& w : o.warnings) step_warnings.push_back(std::move(w));
-          doc = wm::read_document(std::move(o.bytes), name, ro, std::move(o.sidecars));
-          mesh = doc.mesh;
-          reports.push_back(rep);
-        } else {
-          reports.push_back(wm::apply_attack(mesh, std::get<wm::Attack>(a), name));
-        }
-        wmcli::info(common, kTool, name + ": " + reports.back().name + " done");
-      }
-      wm::Format format = wmcli::output_format(common, doc.format);
-      if (!wm::is_mesh_format(format))
-        throw wm::UsageError(std::string("wm-attack writes mesh files, not ") + wm::format_name(format));
-      std::string out = wmcli::output_path(c, path, format, inputs.size());
-      wm::WriteOptions wo;
-      wo.format = format;
-      if (out != "-") wo.output_stem = stem_of(out);
-      wm::Output o = wm::write_document(doc, mesh.positions, wo);
-      if (!common.quiet) {
-        std::lock_guard<std::mutex> lock(log);
-        for (const auto& w : doc.warnings) wmcli::warn(kTool, name + ": " + w);
-        for (const auto& w : step_warnings) wmcli::warn(kTool, w);
-        for (const auto& w : o.warnings) wmcli::warn(kTool, name + ": " + w);
-      }
-      wmcli::write_output(out, o);
-      if (common.json) json[i] = report_json(name, out, format, reports);
-    });
-    for (const auto& j : json)
-      if (!j.empty()) std::printf("%s\n", j.c_str());
-    return wmcli::kOk;
+    const std::vector<Step> steps = build_steps(chain, chain_items, p, c.inputs);
+    wmcli::Session session(kInfo, c, wmcli::Natural::same);
+    return session.each([&](const wmcli::Input& in) { return attack_one(session, in, steps, c.json); });
   });
 }

@@ -1,5 +1,6 @@
-// wm-compare: distortion between two meshes (cli.md; docs/compare.md). Thin: read both, call
-// wm::compare_meshes (wm/compare.hpp), print the figures, optionally write a heat map.
+// wm-compare: distortion between two meshes (docs/compare.md). Thin: read both, call
+// wm::compare_meshes (wm/compare.hpp), print the figures, optionally write a heat map. One
+// result for a pair of inputs, so no per-input loop; its output rules are the CLI layer's.
 #include <cstdio>
 #include <sstream>
 
@@ -9,19 +10,22 @@
 
 namespace {
 
-const char* kTool = "wm-compare";
+const wmcli::ToolInfo kInfo{
+    "wm-compare",
+    "distortion between two meshes",
+    "Distortion between two meshes A and B: per-vertex displacement when the connectivity is the same, and sampled "
+    "surface distances (Hausdorff, mean, RMS, MRMS as % of A's bounding-box diagonal; METRO and LIRIS-benchmark "
+    "definitions, see docs/compare.md). Results on stdout; --heatmap writes A with the distance of each vertex.",
+    {{"wm-compare model.obj marked.obj", "How far the mark moved the surface."},
+     {"wm-compare --json --samples 1000000 a.glb b.glb", "More samples, the figures as one JSON line."},
+     {"wm-compare --heatmap diff.ply model.obj marked.obj", "A PLY of A coloured by the distance to B."}},
+    false,
+    false,
+    "compared",
+    ""};
 
 wm::Mesh read_mesh(const std::string& path) {
-  const std::string name = wmcli::display_name(path);
-  auto bytes = wmcli::read_input(path);
-  if (!bytes.empty() && wm::detect_format(bytes.data(), bytes.size()) == wm::Format::wmc)
-    throw wm::InputError(name, "", "a .wmc stream is not a mesh file: compare mesh files (OBJ, PLY, OFF, STL, glTF)");
-  wm::ReadOptions ro;
-  if (path != "-") {
-    auto slash = path.find_last_of('/');
-    ro.base_dir = slash == std::string::npos ? "." : path.substr(0, slash);
-  }
-  return wm::read_document(std::move(bytes), name, ro).mesh;
+  return wmcli::read_mesh_document(path, "compare mesh files (OBJ, PLY, OFF, STL, glTF)").mesh;
 }
 
 std::string one_sided_json(const wm::OneSidedDistance& d) {
@@ -38,7 +42,7 @@ std::string result_json(const std::string& a, const std::string& b, const wm::Co
   using wmcli::json_string;
   std::ostringstream s;
   // json_number prints NaN as null: the displacement fields when the connectivity differs.
-  s << "{\"tool\":\"wm-compare\",\"version\":\"" << WM_VERSION << "\",\"a\":" << json_string(a)
+  s << "{\"tool\":\"wm-compare\",\"version\":\"" << WM_VERSION << "\",\"status\":\"ok\",\"a\":" << json_string(a)
     << ",\"b\":" << json_string(b) << ",\"same_connectivity\":" << (r.same_connectivity ? "true" : "false")
     << ",\"max\":" << json_number(r.max) << ",\"mean\":" << json_number(r.mean) << ",\"rms\":" << json_number(r.rms)
     << ",\"hausdorff\":" << json_number(r.hausdorff) << ",\"mean_distance\":" << json_number(r.mean_distance)
@@ -66,25 +70,19 @@ std::string result_text(const std::string& a, const std::string& b, const wm::Co
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Distortion between two meshes A and B: per-vertex displacement when the connectivity is the same, "
-               "and sampled surface distances (Hausdorff, mean, RMS, MRMS as % of A's bounding-box diagonal; METRO "
-               "and LIRIS-benchmark definitions, see docs/compare.md). Results on stdout.",
-               kTool};
+  CLI::App app{kInfo.description, kInfo.name};
   wmcli::Common common;
   wm::CompareOptions options;
   std::string heatmap;
-  wmcli::add_common(app, common);
-  app.add_option("--samples", options.samples, "Area-proportional surface samples per direction (default 200000)")
+  wmcli::add_common(app, common, kInfo);
+  app.add_option("--samples", options.samples, "Area-proportional surface samples per direction")
       ->check(CLI::Range(std::size_t(1), std::size_t(1000000000)));
-  app.add_option("--seed", options.seed, "Seed of the sampling (default 0)");
+  app.add_option("--seed", options.seed, "Seed of the sampling");
   app.add_option("--heatmap", heatmap,
                  "Write A as a binary PLY with a per-vertex \"quality\" (displacement, or distance to B) and colours");
 
-  return wmcli::run(kTool, app, argc, argv, common, [&]() {
+  return wmcli::run(kInfo, app, argc, argv, common, [&]() {
     if (common.inputs.size() != 2) throw wm::UsageError("give two meshes: wm-compare A B");
-    if (!common.output.empty() || !common.out_dir.empty() || !common.format.empty())
-      throw wm::UsageError("wm-compare prints its figures on stdout; -o, --out-dir and --format do not apply "
-                           "(use --heatmap FILE.ply for a mesh)");
     if (common.inputs[0] == "-" && common.inputs[1] == "-") throw wm::UsageError("only one of A and B can be stdin");
     if (!heatmap.empty() && heatmap != "-" && wm::format_from_extension(heatmap) != wm::Format::ply &&
         wm::format_from_extension(heatmap) != wm::Format::unknown)
@@ -94,8 +92,7 @@ int main(int argc, char** argv) {
     wm::Mesh b = read_mesh(common.inputs[1]);
     wm::Comparison r = wm::compare_meshes(a, b, options, na, nb);
     if (!heatmap.empty()) wmcli::write_output(heatmap, wm::heatmap_ply(a, r.vertex_values));
-    std::string text = common.json ? result_json(na, nb, r, options) + "\n" : result_text(na, nb, r);
-    if (heatmap != "-") std::fputs(text.c_str(), stdout);
-    return wmcli::kOk;
+    if (heatmap != "-") wmcli::print_stdout(common.json ? result_json(na, nb, r, options) + "\n" : result_text(na, nb, r));
+    return int(wmcli::kOk);
   });
 }

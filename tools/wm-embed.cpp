@@ -1,300 +1,169 @@
-// wm-embed: mark the wavelet coefficients of one level (paper §4.3, eqs. 7 and 10 with max;
-// design.md §8). A mesh file is normalized and analysed inside; a mesh output is synthesized
-// inside, so one command marks a file.
+// wm-embed: mark the wavelet coefficients of one level (paper §4.3, eqs. 7 and 10 with max).
+// Thin: the recipe is wm::mark_document (wm/pipeline.hpp: pose, hierarchy, mark), the loop over
+// inputs and the output rules are the CLI layer's (docs/cli.md).
 //
-// Bulk marking (docs/bulk.md): with several inputs every file is processed on its own (in
-// parallel across files): a failing file is one error line on stderr and the others go on; the
-// exit code at the end is 3 if any file had bad input, else that of the first failure. With
-// --out-dir and no --format a mesh keeps its format and file name. --json prints one line per
-// file, in input order, as soon as it and the files before it are done. A progress bar is drawn
-// on stderr only when stderr is a terminal. With --json each line also gives the MRMS of the
-// marked file against its input (wm/compare.hpp, 20,000 seeded samples per direction, in percent
-// of the input's bounding-box diagonal); it is left out (null, with the reason) above
-// kMrmsMaxFaces faces, where sampling would cost more than marking.
-#include <sys/stat.h>
-#include <unistd.h>
-
-#include <cerrno>
-#include <cstring>
-
+// A mesh file in gives the same kind of mesh file out (synthesis runs inside); a .wmc stream in
+// gives a .wmc out; -o's extension or --format decides otherwise. With --json each line also
+// gives the MRMS of the marked file against its input (wm/compare.hpp, 20,000 seeded samples
+// per direction, in percent of the input's bounding-box diagonal); it is left out (null, with
+// the reason) above kMrmsMaxFaces faces, where sampling would cost more than marking.
 #include <cstdio>
-#include <map>
-#include <mutex>
-#include <new>
 #include <sstream>
 
 #include "cli.hpp"
 #include "map_options.hpp"
 #include "wm/compare.hpp"
 #include "wm/error.hpp"
-#include "wm/threads.hpp"
-#include "wm/watermark.hpp"
+#include "wm/pipeline.hpp"
 
 namespace {
-const char* kTool = "wm-embed";
+
 constexpr std::size_t kMrmsSamples = 20000;
 constexpr std::size_t kMrmsMaxFaces = 2000000;
 
-std::string base_name(const std::string& path) {
-  auto slash = path.find_last_of('/');
-  return slash == std::string::npos ? path : path.substr(slash + 1);
-}
+const wmcli::ToolInfo kInfo{
+    "wm-embed",
+    "embed the watermark of a key into semi-regular meshes",
+    "Embed the watermark of a key into a semi-regular mesh: the moduli of the wavelet coefficients of one level are "
+    "modulated by the keyed watermarking map (paper §4.3). Input: a mesh file (OBJ, PLY, OFF, STL, glTF, GLB; "
+    "normalized and analysed inside), or a .wmc stream from wm-normalize and wm-analyze. Output: the same kind of file "
+    "as the input (a mesh file for a mesh file, with only the vertex positions changed; a .wmc for a .wmc), unless -o's "
+    "extension or --format says otherwise; a glTF written on stdout is a GLB. Several inputs are marked in parallel; a "
+    "file that fails is reported and the others go on.",
+    {{"wm-embed --key-file key.txt model.glb -o marked.glb", "Mark one file; the key is the first line of key.txt."},
+     {"WM_KEY=\"$(cat key.txt)\" wm-embed < model.ply > marked.ply", "Mark through a pipe: a PLY in, a PLY out."},
+     {"wm-embed --key-file key.txt --json --out-dir marked/ assets/*.glb",
+      "Mark a library: each file keeps its name and format in marked/, one JSON line per file, then a summary."},
+     {"wm-normalize m.obj | wm-analyze | wm-embed --key-file key.txt | wm-synthesize -o marked.obj",
+      "The staged chain through .wmc streams (the same bytes as the one command)."}},
+    true,
+    true,
+    "marked",
+    ""};
 
-// The outcome of one input file.
-struct FileResult {
-  bool done = false;
-  int code = wmcli::kOk;
-  std::string output, json;
-};
-
-// Serializes everything written on stderr and the JSON lines on stdout, and draws the progress
-// bar (a terminal only: the bar is erased before each message and drawn again after it).
-class Console {
-public:
-  Console(std::size_t total, bool bar) : total_(total), bar_(bar) {}
-
-  void message(const std::string& line) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    erase_bar();
-    std::fprintf(stderr, "%s\n", line.c_str());
-    draw_bar();
-  }
-
-  // Records a finished file and prints the JSON lines that are now due, in input order.
-  void finish(std::vector<FileResult>& results, std::size_t i, FileResult r) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    results[i] = std::move(r);
-    results[i].done = true;
-    ++finished_;
-    if (results[i].code != wmcli::kOk) ++failed_;
-    while (next_json_ < results.size() && results[next_json_].done) {
-      if (!results[next_json_].json.empty()) {
-        std::printf("%s\n", results[next_json_].json.c_str());
-        std::fflush(stdout);
-      }
-      ++next_json_;
-    }
-    erase_bar();
-    draw_bar();
-  }
-
-  void close() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    erase_bar();
-    bar_ = false;
-  }
-
-private:
-  void erase_bar() {
-    if (bar_) std::fprintf(stderr, "\r\033[K");
-  }
-  void draw_bar() {
-    if (!bar_) return;
-    const int width = 30;
-    int filled = total_ ? int(finished_ * std::size_t(width) / total_) : width;
-    std::string bar(std::size_t(filled), '#');
-    bar.resize(std::size_t(width), '.');
-    std::fprintf(stderr, "%s: [%s] %zu/%zu files", kTool, bar.c_str(), finished_, total_);
-    if (failed_) std::fprintf(stderr, ", %zu failed", failed_);
-    std::fflush(stderr);
-  }
-
-  std::mutex mutex_;
-  std::size_t total_, finished_ = 0, failed_ = 0, next_json_ = 0;
-  bool bar_;
-};
-
-// mkdir -p: the folder of --out-dir is created when missing.
-void make_dirs(const std::string& dir) {
-  for (std::size_t pos = 1; pos <= dir.size(); ++pos) {
-    if (pos != dir.size() && dir[pos] != '/') continue;
-    std::string part = dir.substr(0, pos);
-    if (::mkdir(part.c_str(), 0777) != 0 && errno != EEXIST)
-      throw wm::OutputError(dir, "", std::string("cannot create folder: ") + std::strerror(errno));
-  }
-  struct stat st {};
-  if (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) throw wm::OutputError(dir, "", "not a folder");
-}
-
-std::string json_error(const std::string& name, int code, const std::string& message) {
-  std::ostringstream o;
-  o << "{\"tool\":\"wm-embed\",\"version\":\"" << WM_VERSION << "\",\"file\":" << wmcli::json_string(name)
-    << ",\"status\":\"error\",\"exit_code\":" << code << ",\"error\":" << wmcli::json_string(message) << "}";
-  return o.str();
-}
-}  // namespace
-
-int main(int argc, char** argv) {
-  CLI::App app{"Embed the watermark of a key into a semi-regular mesh: the moduli of the wavelet coefficients of one "
-               "level are modulated by the keyed watermarking map (paper §4.3). Input: a mesh file, or a .wmc from "
-               "wm-normalize/wm-analyze. Output: a .wmc stream, or a mesh when -o has a mesh extension or --format "
-               "names one; with --out-dir and no --format, each mesh file keeps its format and file name. Several "
-               "inputs are marked in parallel; a file that fails is reported and the others go on.",
-               kTool};
-  wmcli::Common common;
+struct Options {
   wmcli::KeyOptions keys;
   wmcli::MapArgs map;
   int level = 0;
-  wm::MarkOptions options;
-  wmcli::add_common(app, common);
-  wmcli::add_key_options(app, keys);
-  auto* level_opt = app.add_option("--level", level, "Level l of W^l to mark: 0 = the coarsest, -1 = the finest "
-                                                     "(default: the coarsest with at least 10,000 coefficients in the "
-                                                     "pole band, else the finest)");
-  app.add_option("--gamma", options.embed.gamma, "Strength γ in unit-cube units")->check(CLI::Range(0.0, 1.0));
-  wmcli::add_map_options(app, map);
+  CLI::Option* level_option = nullptr;
+  wm::MarkOptions mark;
+};
 
-  return wmcli::run(kTool, app, argc, argv, common, [&]() {
-    const std::string key = wmcli::resolve_key(keys);
-    options.embed.map = wmcli::map_options(map);
-    if (level_opt->count()) options.level = level;
-    auto inputs = wmcli::input_paths(common);
-    while (common.out_dir.size() > 1 && common.out_dir.back() == '/') common.out_dir.pop_back();
-    // --out-dir without --format: a mesh input is written in its own format, under its own name.
-    const bool keep_format = !common.out_dir.empty() && common.format.empty();
-    const wm::Format fixed_format = wmcli::output_format(common, wm::Format::wmc);
-    if (common.json && common.out_dir.empty() && (common.output.empty() || common.output == "-"))
-      throw wm::UsageError("--json prints on stdout: write the result with -o or --out-dir");
-    if (inputs.size() > 1 && common.out_dir.empty()) throw wm::UsageError("several inputs need --out-dir");
-    if (!common.out_dir.empty()) {
-      // Two inputs must not write the same file (the second would silently replace the first).
-      std::map<std::string, std::string> seen;
-      for (const std::string& in : inputs) {
-        std::string out = keep_format && in != "-" ? common.out_dir + "/" + base_name(in)
-                                                  : wmcli::output_path(common, in, fixed_format, inputs.size());
-        auto [it, fresh] = seen.emplace(out, in);
-        if (!fresh) throw wm::UsageError("inputs " + it->second + " and " + in + " would both be written to " + out);
-      }
+// "fewer than 64 coefficients …; not semi-regular …": why components were left unmarked.
+std::string skipped_reason(const wm::MarkReport& rep) {
+  std::string why;
+  if (rep.components_skipped)
+    why = "fewer than " + std::to_string(wm::kMinComponentCoefficients) + " coefficients in the pole band at level " +
+          std::to_string(rep.level);
+  if (rep.components_outside) why += std::string(why.empty() ? "" : "; ") + "not semi-regular to that level (left unchanged)";
+  return why;
+}
+
+// The report line on stderr and, when the mark has little margin, the warning: a mark with
+// little margin is missed after the mildest attack (2 of z is a miss rate of about 2 % on an
+// unattacked copy), so say so while the user can still choose a larger γ.
+void report(const std::string& name, const wm::MarkReport& rep, std::vector<std::string>& warnings) {
+  char line[512];
+  std::snprintf(line, sizeof line, "%s: level %d, gamma %g: %zu coefficients marked (%zu along the normal), %zu components marked, %zu skipped",
+                name.c_str(), rep.level, rep.gamma, rep.counts.marked, rep.counts.along_normal, rep.components_marked,
+                rep.components_skipped + rep.components_outside);
+  wmcli::note(line);
+  if (rep.z < rep.z_needed + 2.0) {
+    std::snprintf(line, sizeof line,
+                  "weak mark: z = %.1f at level %d, the default detector needs z > %.1f; a larger --gamma (now %g) or a level with more coefficients gives a margin",
+                  rep.z, rep.level, rep.z_needed, rep.gamma);
+    warnings.push_back(line);
+    wmcli::warn(name + ": " + line);
+  }
+}
+
+// The MRMS fields of the JSON line (the marked file against its input).
+std::string mrms_json(const wm::Stream& s, const std::vector<double>& before, const std::vector<double>& after,
+                      const std::string& name, const std::string& output) {
+  using wmcli::json_number;
+  if (before.empty())
+    return ",\"mrms_percent\":null,\"mrms_note\":" +
+           wmcli::json_string("not computed above " + std::to_string(kMrmsMaxFaces) + " faces (use wm-compare)");
+  wm::CompareOptions co;
+  co.samples = kMrmsSamples;
+  wm::Comparison c = wm::compare_meshes(wm::Mesh{before, s.source.mesh.faces}, wm::Mesh{after, s.source.mesh.faces}, co, name, output);
+  return ",\"mrms_percent\":" + json_number(c.mrms_percent) + ",\"mrms_samples\":" + std::to_string(kMrmsSamples);
+}
+
+std::string mark_json(const wm::Stream& s, const wm::DocumentMark& m, const wmcli::Destination& dest,
+                      const std::string& name, const std::vector<double>& before, const Options& opt,
+                      const std::vector<std::string>& warnings) {
+  using wmcli::json_number;
+  const wm::MarkReport& rep = m.report;
+  const std::size_t skipped = rep.components_skipped + rep.components_outside;
+  std::ostringstream o;
+  o << wmcli::json_head(name) << ",\"output\":" << wmcli::json_string(wmcli::display_name(dest.path)) << ",\"format\":\""
+    << wm::format_name(dest.format) << "\",\"level\":" << rep.level << ",\"gamma\":" << json_number(rep.gamma)
+    << ",\"coefficients_marked\":" << rep.counts.marked << ",\"coefficients_along_normal\":" << rep.counts.along_normal
+    << ",\"coefficients_clamped\":" << rep.counts.clamped << ",\"z\":" << json_number(rep.z)
+    << ",\"z_needed\":" << json_number(rep.z_needed) << ",\"primitives_marked\":" << rep.components_marked
+    << ",\"primitives_skipped\":" << skipped << ",\"components_marked\":" << rep.components_marked
+    << ",\"components_skipped\":" << skipped;
+  if (skipped) o << ",\"skipped_reason\":" << wmcli::json_string(skipped_reason(rep));
+  o << mrms_json(s, before, m.positions, name, dest.path);
+  o << ",\"map\":\"" << opt.mark.embed.map.n_theta << "x" << opt.mark.embed.map.n_phi
+    << "\",\"pole_band\":" << json_number(opt.mark.embed.map.pole_band_deg) << ",\"warnings\":[";
+  for (std::size_t k = 0; k < warnings.size(); ++k) o << (k ? "," : "") << wmcli::json_string(warnings[k]);
+  o << "]}";
+  return o.str();
+}
+
+wmcli::Result embed_one(const wmcli::Session& session, const wmcli::Input& in, const std::string& key,
+                        const Options& opt, bool json) {
+  // 1. Read; the destination follows the input's kind.
+  bool was_stream = false;
+  wm::Stream s = wmcli::read_stream(in.path, &was_stream);
+  const wm::Format own = was_stream ? wm::Format::wmc : s.source.format;
+  const wmcli::Destination dest = session.destination(in, own, own);
+  std::vector<std::string> warnings = s.source.warnings;
+  for (const auto& w : s.source.warnings) wmcli::warn(in.name + ": " + w);
+  // 2. The input geometry in the file's own frame, for the MRMS of the JSON line.
+  std::vector<double> before;
+  if (json && s.source.mesh.num_faces() <= kMrmsMaxFaces) before = wm::positions_in_source_pose(s);
+  // 3. The recipe: pose, hierarchy, mark (wm/pipeline.hpp).
+  wm::DocumentMark m = wm::mark_document(s, key, opt.mark);
+  report(in.name, m.report, warnings);
+  // 4. Write: the marked stream, or the document with only its positions changed.
+  if (dest.format == wm::Format::wmc) {
+    wmcli::write_output(dest.path, wm::write_wmc(s));
+  } else {
+    wm::Output o = wm::write_document(s.source, m.positions, wmcli::write_options(dest.path, dest.format));
+    for (const auto& w : o.warnings) {
+      warnings.push_back(w);
+      wmcli::warn(in.name + ": " + w);
     }
+    wmcli::write_output(dest.path, o);
+  }
+  wmcli::Result r;
+  if (json) r.json = mark_json(s, m, dest, in.name, before, opt, warnings);
+  return r;
+}
 
-    if (!common.out_dir.empty()) make_dirs(common.out_dir);
-    const bool bar = inputs.size() > 1 && !common.quiet && ::isatty(STDERR_FILENO);
-    Console console(inputs.size(), bar);
-    std::vector<FileResult> results(inputs.size());
+}  // namespace
 
-    wm::parallel_each(inputs.size(), [&](std::size_t i) {
-      const std::string name = wmcli::display_name(inputs[i]);
-      FileResult r;
-      auto fail = [&](int code, const std::string& message) {
-        r.code = code;
-        console.message(std::string(kTool) + ": error: " + message);
-        if (common.json) r.json = json_error(name, code, message);
-      };
-      try {
-        bool was_stream = false;
-        wm::Stream s = wmcli::read_stream(inputs[i], &was_stream);
-        wm::Format format = fixed_format;
-        if (keep_format) format = was_stream ? wm::Format::wmc : s.source.format;
-        if (keep_format && inputs[i] != "-" && wm::format_from_extension(inputs[i]) == format)
-          r.output = common.out_dir + "/" + base_name(inputs[i]);
-        else
-          r.output = wmcli::output_path(common, inputs[i], format, inputs.size());
+int main(int argc, char** argv) {
+  CLI::App app{kInfo.description, kInfo.name};
+  wmcli::Common common;
+  Options opt;
+  wmcli::add_common(app, common, kInfo);
+  wmcli::add_key_options(app, opt.keys);
+  opt.level_option = app.add_option("--level", opt.level, "Level l of W^l to mark: 0 = the coarsest, -1 = the finest "
+                                                          "(default: the coarsest with at least 10,000 coefficients in "
+                                                          "the pole band, else the finest)")
+                          ->default_str("auto");
+  app.add_option("--gamma", opt.mark.embed.gamma, "Strength γ in unit-cube units")->check(CLI::Range(0.0, 1.0));
+  wmcli::add_map_options(app, opt.map);
 
-        if (!s.hierarchy) {
-          if (!s.pose) {
-            s.pose = wm::compute_pose(wm::Mesh{s.positions, s.source.mesh.faces}, {}, name);
-            s.positions = wm::apply_pose(*s.pose, s.positions);
-          }
-          wm::AnalyzeOptions ao;
-          ao.relaxed_fallback = true;  // non-semi-regular components pass through, listed
-          wm::analyze_stream(s, ao);
-        }
-        // The input geometry in the file's own frame, for the MRMS of the JSON report.
-        std::vector<double> before;
-        if (common.json && s.source.mesh.num_faces() <= kMrmsMaxFaces) before = wm::positions_in_source_pose(s);
-        wm::MarkReport rep = wm::mark_stream(s, key, options);
-        if (rep.counts.marked == 0) throw wm::InputError(name, "level " + std::to_string(rep.level), "no coefficient could be marked (every component has fewer than 64 in the pole band)");
-        std::vector<std::string> warnings = s.source.warnings;
-        if (!common.quiet) {
-          for (const auto& w : s.source.warnings) console.message(std::string(kTool) + ": warning: " + name + ": " + w);
-          char line[512];
-          std::snprintf(line, sizeof line, "%s: %s: level %d, gamma %g: %zu coefficients marked (%zu along the normal), %zu components marked, %zu skipped",
-                        kTool, name.c_str(), rep.level, rep.gamma, rep.counts.marked, rep.counts.along_normal,
-                        rep.components_marked, rep.components_skipped + rep.components_outside);
-          console.message(line);
-        }
-        // A mark with little margin is missed after the mildest attack: say so while the user
-        // can still choose a larger γ (2 of z is a miss rate of about 2 % on an unattacked copy).
-        if (rep.z < rep.z_needed + 2.0) {
-          char line[512];
-          std::snprintf(line, sizeof line,
-                        "weak mark: z = %.1f at level %d, the default detector needs z > %.1f; a larger --gamma (now %g) or a level with more coefficients gives a margin",
-                        rep.z, rep.level, rep.z_needed, rep.gamma);
-          warnings.push_back(line);
-          if (!common.quiet) console.message(std::string(kTool) + ": warning: " + name + ": " + line);
-        }
-
-        // mark_stream left the marked geometry in s.positions.
-        std::vector<double> after = wm::positions_in_source_pose(s);
-        if (format == wm::Format::wmc) {
-          wmcli::write_output(r.output, wm::write_wmc(s));
-        } else {
-          // New .gltf buffers are named after the output, so that files written into one folder
-          // never share one.
-          wm::Output o = wm::write_document(s.source, after, wmcli::write_options(r.output, format));
-          for (const auto& w : o.warnings) {
-            warnings.push_back(w);
-            if (!common.quiet) console.message(std::string(kTool) + ": warning: " + name + ": " + w);
-          }
-          wmcli::write_output(r.output, o);
-        }
-
-        if (common.json) {
-          std::ostringstream o;
-          o << "{\"tool\":\"wm-embed\",\"version\":\"" << WM_VERSION << "\",\"file\":" << wmcli::json_string(name)
-            << ",\"status\":\"ok\",\"output\":" << wmcli::json_string(wmcli::display_name(r.output))
-            << ",\"format\":\"" << wm::format_name(format) << "\""
-            << ",\"level\":" << rep.level << ",\"gamma\":" << wmcli::json_number(rep.gamma)
-            << ",\"coefficients_marked\":" << rep.counts.marked << ",\"coefficients_along_normal\":" << rep.counts.along_normal
-            << ",\"coefficients_clamped\":" << rep.counts.clamped << ",\"z\":" << wmcli::json_number(rep.z)
-            << ",\"z_needed\":" << wmcli::json_number(rep.z_needed) << ",\"primitives_marked\":" << rep.components_marked
-            << ",\"primitives_skipped\":" << rep.components_skipped + rep.components_outside
-            << ",\"components_marked\":" << rep.components_marked
-            << ",\"components_skipped\":" << rep.components_skipped + rep.components_outside;
-          if (rep.components_skipped + rep.components_outside) {
-            std::string why;
-            if (rep.components_skipped)
-              why = "fewer than " + std::to_string(wm::kMinComponentCoefficients) +
-                    " coefficients in the pole band at level " + std::to_string(rep.level);
-            if (rep.components_outside)
-              why += std::string(why.empty() ? "" : "; ") + "not semi-regular to that level (left unchanged)";
-            o << ",\"skipped_reason\":" << wmcli::json_string(why);
-          }
-          if (!before.empty()) {
-            wm::CompareOptions co;
-            co.samples = kMrmsSamples;
-            wm::Comparison c = wm::compare_meshes(wm::Mesh{before, s.source.mesh.faces}, wm::Mesh{after, s.source.mesh.faces}, co, name, r.output);
-            o << ",\"mrms_percent\":" << wmcli::json_number(c.mrms_percent) << ",\"mrms_samples\":" << kMrmsSamples;
-          } else {
-            o << ",\"mrms_percent\":null,\"mrms_note\":"
-              << wmcli::json_string("not computed above " + std::to_string(kMrmsMaxFaces) + " faces (use wm-compare)");
-          }
-          o << ",\"map\":\"" << options.embed.map.n_theta << "x" << options.embed.map.n_phi
-            << "\",\"pole_band\":" << wmcli::json_number(options.embed.map.pole_band_deg) << ",\"warnings\":[";
-          for (std::size_t k = 0; k < warnings.size(); ++k) o << (k ? "," : "") << wmcli::json_string(warnings[k]);
-          o << "]}";
-          r.json = o.str();
-        }
-      } catch (const wm::UsageError& e) {
-        fail(wmcli::kUsage, e.what());
-      } catch (const wm::InputError& e) {
-        fail(wmcli::kInput, e.what());
-      } catch (const wm::OutputError& e) {
-        fail(wmcli::kOutput, e.what());
-      } catch (const std::bad_alloc&) {
-        fail(wmcli::kInternal, name + ": out of memory");
-      } catch (const std::exception& e) {
-        fail(wmcli::kInternal, std::string("internal: ") + name + ": " + e.what());
-      }
-      console.finish(results, i, std::move(r));
-    });
-    console.close();
-
-    int code = wmcli::kOk;
-    for (const FileResult& r : results) {
-      if (r.code == wmcli::kInput) return int(wmcli::kInput);
-      if (code == wmcli::kOk) code = r.code;
-    }
-    return code;
+  return wmcli::run(kInfo, app, argc, argv, common, [&]() {
+    const std::string key = wmcli::resolve_key(opt.keys);
+    opt.mark.embed.map = wmcli::map_options(opt.map);
+    if (opt.level_option->count()) opt.mark.level = opt.level;
+    wmcli::Session session(kInfo, common, wmcli::Natural::same);
+    return session.each([&](const wmcli::Input& in) { return embed_one(session, in, key, opt, common.json); });
   });
 }

@@ -1,23 +1,35 @@
-// wm-normalize: pose normalization (paper §4.2, design.md §4). Thin: parse, call libwm, report.
-#include <cstdio>
-#include <mutex>
+// wm-normalize: pose normalization (paper §4.2; docs/normalize.md). Thin: the pose step is
+// wm::normalize_stream (wm/pipeline.hpp), the loop over inputs the CLI layer's (docs/cli.md).
 #include <sstream>
 
 #include "cli.hpp"
 #include "wm/error.hpp"
 #include "wm/normalize.hpp"
-#include "wm/threads.hpp"
+#include "wm/pipeline.hpp"
 #include "wm/wmc.hpp"
 
 namespace {
 
-const char* kTool = "wm-normalize";
+const wmcli::ToolInfo kInfo{
+    "wm-normalize",
+    "normalize the pose of meshes (the first stage of the staged chain)",
+    "Normalize the pose of a mesh, per connected component: area-weighted barycentre, continuous PCA axes, "
+    "third-moment signs, uniform scale into the unit cube (paper §4.2). Writes a .wmc stream (the mesh and its pose): "
+    "the first stage of the staged chain wm-normalize | wm-analyze | wm-embed | wm-synthesize. With a mesh extension "
+    "on -o (or --format), the normalized geometry itself. --inverse maps a normalized stream back to the original "
+    "pose. A mesh without faces is refused (its pose is not defined).",
+    {{"wm-normalize model.obj -o model.wmc", "Start the staged chain: the mesh and its pose in a .wmc stream."},
+     {"wm-normalize --json model.glb -o normalized.glb", "The normalized geometry, and each component's pose as JSON."},
+     {"wm-normalize < model.ply | wm-normalize --inverse -o same.ply", "There and back: the input, byte for byte."}},
+    false,
+    true,
+    "written",
+    ""};
 
 std::string pose_json(const std::string& file, const wm::Pose& pose) {
   using wmcli::json_number;
   std::ostringstream o;
-  o << "{\"tool\":\"wm-normalize\",\"version\":\"" << WM_VERSION << "\",\"file\":" << wmcli::json_string(file)
-    << ",\"components\":[";
+  o << wmcli::json_head(file) << ",\"components\":[";
   for (std::size_t c = 0; c < pose.components.size(); ++c) {
     const wm::ComponentPose& p = pose.components[c];
     auto arr = [&](const double* v, int n) {
@@ -66,76 +78,64 @@ std::string pose_text(const std::string& file, const wm::Pose& pose) {
     if (variants > 1)
       o << "    note: " << variants << " frames are indistinguishable (symmetry); wm-detect tries them all\n";
   }
-  return o.str();
+  std::string t = o.str();
+  t.pop_back();  // the last newline: info() ends the line
+  return t;
+}
+// Whatever the stream's stage, start again from its geometry in the source's pose.
+void reset_to_source(wm::Stream& s) {
+  s.positions = wm::positions_in_source_pose(s);
+  s.pose.reset();
+  s.hierarchy.reset();
+  s.wavelets = {};
+  s.mark.reset();
+}
+
+wmcli::Result normalize_one(const wmcli::Session& session, const wmcli::Input& in, bool inverse, bool json) {
+  // 1. Read (a mesh file, or a .wmc at any stage).
+  bool stream_input = false;
+  wm::Stream s = wmcli::read_stream(in.path, &stream_input);
+  if (inverse && !stream_input) throw wm::InputError(in.name, "", "--inverse needs a normalized .wmc stream, not a mesh file");
+  if (inverse && !s.pose) throw wm::InputError(in.name, "", "stream is not normalized: nothing to invert");
+  for (const auto& w : s.source.warnings) wmcli::warn(in.name + ": " + w);
+  const wm::Format own = stream_input ? wm::Format::wmc : s.source.format;
+  const wmcli::Destination dest = session.destination(in, wm::Format::wmc, own);
+  // 2. The pose step, or its inverse.
+  wmcli::Result r;
+  if (inverse) {
+    wmcli::info(pose_text(in.name, *s.pose));
+    reset_to_source(s);
+    if (json)
+      r.json = wmcli::json_head(in.name) + ",\"inverse\":true,\"vertices\":" + std::to_string(s.source.mesh.num_vertices()) + "}";
+  } else {
+    reset_to_source(s);
+    wm::normalize_stream(s);
+    wmcli::info(pose_text(in.name, *s.pose));
+    if (json) r.json = pose_json(in.name, *s.pose);
+  }
+  // 3. Write the stream, or the geometry in a mesh format.
+  if (dest.format == wm::Format::wmc) {
+    wmcli::write_output(dest.path, wm::write_wmc(s));
+  } else {
+    wm::Output o = wm::write_document(s.source, s.positions, wmcli::write_options(dest.path, dest.format));
+    for (const auto& w : o.warnings) wmcli::warn(in.name + ": " + w);
+    wmcli::write_output(dest.path, o);
+  }
+  return r;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Normalize the pose of a mesh: area-weighted barycentre, continuous PCA axes, third-moment signs, "
-               "uniform scale into the unit cube (paper §4.2). Writes a .wmc stream (mesh + pose), or the normalized "
-               "geometry when -o has a mesh extension.",
-               kTool};
+  CLI::App app{kInfo.description, kInfo.name};
   wmcli::Common common;
   bool inverse = false;
-  wm::NormalizeOptions options;
-  wmcli::add_common(app, common);
+  wmcli::add_common(app, common, kInfo);
   app.add_flag("--inverse", inverse, "Map a normalized .wmc stream back to its original pose");
   app.add_flag("--print-pose", common.verbose, "Print each component's pose on stderr (same as -v)");
 
-  return wmcli::run(kTool, app, argc, argv, common, [&]() {
-    auto inputs = wmcli::input_paths(common);
-    wm::Format format = wmcli::output_format(common, wm::Format::wmc);
-    if (common.json && common.out_dir.empty() && (common.output.empty() || common.output == "-"))
-      throw wm::UsageError("--json prints on stdout: write the result with -o or --out-dir");
-    wmcli::check_distinct_outputs(common, inputs, format);
-    std::vector<std::string> json(inputs.size());
-    std::mutex log;
-    int status = wmcli::for_each_input(kTool, inputs.size(), [&](std::size_t i) {
-      const std::string& path = inputs[i];
-      const std::string name = wmcli::display_name(path);
-      bool stream_input = false;
-      wm::Stream stream = wmcli::read_stream(path, &stream_input);
-      if (inverse && !stream_input)
-        throw wm::InputError(name, "", "--inverse needs a normalized .wmc stream, not a mesh file");
-      if (inverse && !stream.pose) throw wm::InputError(name, "", "stream is not normalized: nothing to invert");
-      // Whatever the stream's stage, start again from its geometry in the source's pose.
-      stream.positions = wm::positions_in_source_pose(stream);
-      stream.pose.reset();
-      stream.hierarchy.reset();
-      stream.wavelets = {};
-      stream.mark.reset();
-      if (!inverse) {
-        wm::Mesh m;
-        m.positions = stream.positions;
-        m.faces = stream.source.mesh.faces;
-        wm::Pose pose = wm::compute_pose(m, options, name);
-        stream.positions = wm::apply_pose(pose, stream.positions);
-        stream.pose = std::move(pose);
-        if (common.json) json[i] = pose_json(name, *stream.pose);
-      } else if (common.json) {
-        json[i] = std::string("{\"tool\":\"wm-normalize\",\"version\":\"") + WM_VERSION + "\",\"file\":" +
-                  wmcli::json_string(name) + ",\"inverse\":true,\"vertices\":" +
-                  std::to_string(stream.source.mesh.num_vertices()) + "}";
-        if (common.verbose && !common.quiet) {
-          std::lock_guard<std::mutex> lock(log);
-          std::fputs(pose_text(name, *stream.pose).c_str(), stderr);
-        }
-      }
-      if (!common.quiet) {
-        std::lock_guard<std::mutex> lock(log);
-        for (const auto& w : stream.source.warnings) wmcli::warn(kTool, name + ": " + w);
-      }
-      std::string out = wmcli::output_path(common, path, format, inputs.size());
-      if (format == wm::Format::wmc) {
-        wmcli::write_output(out, wm::write_wmc(stream));
-      } else {
-        wm::Output o = wm::write_document(stream.source, stream.positions, wmcli::write_options(out, format));
-        wmcli::write_output(out, o);
-      }
-    });
-    for (const auto& j : json)
-      if (!j.empty()) std::printf("%s\n", j.c_str());
-    return status;
+  return wmcli::run(kInfo, app, argc, argv, common, [&]() {
+    wmcli::Session session(kInfo, common, wmcli::Natural::stream);
+    return session.each([&](const wmcli::Input& in) { return normalize_one(session, in, inverse, common.json); });
   });
 }

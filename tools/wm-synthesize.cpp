@@ -1,52 +1,62 @@
 // wm-synthesize: rebuild the full-resolution mesh from a stream's base and coefficients (paper
-// eq. 3), undo the pose, and write the source document with only the positions changed
-// (design.md §11).
-#include <cstdio>
-#include <mutex>
-
+// eq. 3), undo the pose, and write the source document with only the positions changed.
+// Thin: parse, call libwm; the loop over inputs is the CLI layer's (docs/cli.md).
 #include "cli.hpp"
 #include "wm/error.hpp"
-#include "wm/threads.hpp"
 #include "wm/watermark.hpp"
 
 namespace {
-const char* kTool = "wm-synthesize";
+
+const wmcli::ToolInfo kInfo{
+    "wm-synthesize",
+    "rebuild meshes from .wmc streams (the last stage of the staged chain)",
+    "Rebuild the full-resolution mesh from a .wmc stream (wavelet synthesis, paper eq. 3), undo its pose and write the "
+    "source document in its own format with only the vertex positions changed: the last stage of the staged chain. "
+    "-o's extension or --format chooses another format; a glTF written on stdout is a GLB.",
+    {{"wm-synthesize marked.wmc -o marked.glb", "The mesh of a marked stream, as a GLB."},
+     {"wm-normalize m.obj | wm-analyze | wm-embed --key-file key.txt | wm-synthesize > marked.obj",
+      "The end of the staged chain: the source's format (OBJ) on stdout."}},
+    false,
+    true,
+    "written",
+    ""};
+
+// The JSON line of one input: where its mesh went.
+wmcli::Result written(const wmcli::Input& in, const wmcli::Destination& dest) {
+  wmcli::Result r;
+  r.json = wmcli::json_head(in.name) + ",\"output\":" + wmcli::json_string(wmcli::display_name(dest.path)) +
+           ",\"format\":\"" + wm::format_name(dest.format) + "\"}";
+  return r;
 }
 
-int main(int argc, char** argv) {
-  CLI::App app{"Rebuild the full-resolution mesh from a .wmc stream (wavelet synthesis), undo its pose and write the "
-               "source document in its own format with only the vertex positions changed.",
-               kTool};
-  wmcli::Common common;
-  wmcli::add_common(app, common);
+wmcli::Result synthesize_one(const wmcli::Session& session, const wmcli::Input& in) {
+  bool stream_input = false;
+  wm::Stream s = wmcli::read_stream(in.path, &stream_input);
+  if (!stream_input) throw wm::InputError(in.name, "", "a mesh file is not a .wmc stream: give the stream of wm-analyze or wm-embed");
+  if (!s.hierarchy) throw wm::InputError(in.name, "", "the stream has no coefficients: analyse it first");
+  s.positions = wm::synthesize_positions(s);
+  const wmcli::Destination dest = session.destination(in, s.source.format, wm::Format::wmc);
+  if (dest.format == wm::Format::wmc) {
+    s.hierarchy.reset();
+    s.wavelets = {};
+    s.mark.reset();
+    wmcli::write_output(dest.path, wm::write_wmc(s));
+    return written(in, dest);
+  }
+  wm::Output o = wm::write_document(s.source, wm::positions_in_source_pose(s), wmcli::write_options(dest.path, dest.format));
+  for (const auto& w : o.warnings) wmcli::warn(in.name + ": " + w);
+  wmcli::write_output(dest.path, o);
+  return written(in, dest);
+}
 
-  return wmcli::run(kTool, app, argc, argv, common, [&]() {
-    auto inputs = wmcli::input_paths(common);
-    if (inputs.size() > 1 && common.out_dir.empty()) throw wm::UsageError("several inputs need --out-dir");
-    std::mutex log;
-    int status = wmcli::for_each_input(kTool, inputs.size(), [&](std::size_t i) {
-      const std::string name = wmcli::display_name(inputs[i]);
-      bool stream_input = false;
-      wm::Stream s = wmcli::read_stream(inputs[i], &stream_input);
-      if (!stream_input) throw wm::InputError(name, "", "wm-synthesize needs a .wmc stream (from wm-analyze or wm-embed)");
-      if (!s.hierarchy) throw wm::InputError(name, "", "stream has no coefficients: run wm-analyze first");
-      s.positions = wm::synthesize_positions(s);
-      wm::Format format = wmcli::output_format(common, s.source.format);
-      std::string out = wmcli::output_path(common, inputs[i], format, inputs.size());
-      if (format == wm::Format::wmc) {
-        s.hierarchy.reset();
-        s.wavelets = {};
-        s.mark.reset();
-        wmcli::write_output(out, wm::write_wmc(s));
-        return;
-      }
-      wm::Output o = wm::write_document(s.source, wm::positions_in_source_pose(s), wmcli::write_options(out, format));
-      if (!common.quiet) {
-        std::lock_guard<std::mutex> lock(log);
-        for (const auto& w : o.warnings) wmcli::warn(kTool, name + ": " + w);
-      }
-      wmcli::write_output(out, o);
-    });
-    return status;
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{kInfo.description, kInfo.name};
+  wmcli::Common common;
+  wmcli::add_common(app, common, kInfo);
+  return wmcli::run(kInfo, app, argc, argv, common, [&]() {
+    wmcli::Session session(kInfo, common, wmcli::Natural::source);
+    return session.each([&](const wmcli::Input& in) { return synthesize_one(session, in); });
   });
 }

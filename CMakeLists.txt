@@ -180,4 +180,7 @@ if(WM_BUILD_BENCH)
   target_link_libraries(wm-bench PRIVATE wm)
   target_compile_options(wm-bench PRIVATE ${WM_WARNINGS})
   target_compile_definitions(wm-bench PRIVATE WM_VERSION="${PROJECT_VERSION}")
+  if(WM_BUILD_TESTS)
+    add_dependencies(test_tools wm-bench)  # it runs wm-bench --version
+  endif()
 endif()

@@ -1,8 +1,15 @@
-// End-to-end tests of the tools: exit codes, error lines, atomic output, pipes (cli.md).
+// End-to-end tests of the tools: exit codes, error lines, safe outputs, pipes, help, man pages,
+// completions (docs/cli.md).
 #include <doctest/doctest.h>
 
+#include <unistd.h>
+
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <map>
+#include <set>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "test_support.hpp"
@@ -561,4 +568,532 @@ TEST_CASE("wm-embed reports the z of the mark it made, and warns when the margin
   REQUIRE(jw["warnings"].size() == 1);
   CHECK(jw["warnings"][0].get<std::string>().rfind("weak mark", 0) == 0);
   CHECK(wmtest::file_exists(dir + "/weak.obj"));
+}
+
+// ---- natural stdout, pipes (issue 18) ---------------------------------------------------------
+
+namespace {
+
+std::string blob() { return wmtest::source_dir() + "/data/blob.obj"; }
+
+wm::Format format_of(const std::string& bytes) {
+  return wm::detect_format(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size());
+}
+
+// Runs a bash script (pipes, traps, background jobs) and returns its result.
+wmtest::RunResult bash(const std::string& script) {
+  const std::string file = wmtest::temp_dir() + "/script.sh";
+  wmtest::write_text(file, "set -u\n" + script + "\n");
+  return run("bash " + q(file));
+}
+
+// The seven tools and, for each, a command that writes on stdout (IN = a mesh, KEY set).
+struct StdoutCase {
+  const char* tool;
+  std::string command;
+};
+std::vector<StdoutCase> stdout_cases(const std::string& mesh, const std::string& marked) {
+  return {{"wm-normalize", tool("wm-normalize") + " " + q(mesh)},
+          {"wm-analyze", tool("wm-analyze") + " --info " + q(mesh)},
+          {"wm-embed", tool("wm-embed") + " -q --key k " + q(mesh)},
+          {"wm-synthesize", tool("wm-normalize") + " " + q(mesh) + " | " + tool("wm-analyze") + " | " + tool("wm-synthesize")},
+          {"wm-detect", tool("wm-detect") + " --key k " + q(marked)},
+          {"wm-attack", tool("wm-attack") + " noise --amplitude 0.01 " + q(mesh)},
+          {"wm-compare", tool("wm-compare") + " --samples 1000 " + q(mesh) + " " + q(marked)}};
+}
+
+}  // namespace
+
+TEST_CASE("stdout keeps the input's kind: a mesh for a mesh (glTF as GLB), .wmc for a .wmc, --format decides") {
+  const std::string dir = wmtest::temp_dir();
+  const std::string in = blob();
+  REQUIRE(run(tool("wm-attack") + " -q reorder --seed 0 " + q(in) + " -o " + q(dir + "/a.ply")).status == 0);
+  REQUIRE(run(tool("wm-attack") + " -q reorder --seed 0 " + q(in) + " -o " + q(dir + "/a.glb")).status == 0);
+  // A .gltf with its buffer beside it: on stdout it becomes a GLB (a .gltf needs its sidecars).
+  REQUIRE(run(tool("wm-attack") + " -q reorder --seed 0 " + q(dir + "/a.glb") + " -o " + q(dir + "/a.gltf")).status == 0);
+  REQUIRE(wmtest::file_exists(dir + "/a.bin"));
+  struct Case {
+    std::string command;
+    wm::Format expected;
+  } cases[] = {
+      {tool("wm-embed") + " -q --key k < " + q(dir + "/a.ply"), wm::Format::ply},
+      {tool("wm-embed") + " -q --key k < " + q(in), wm::Format::obj},
+      {tool("wm-embed") + " -q --key k < " + q(dir + "/a.glb"), wm::Format::glb},
+      {tool("wm-embed") + " -q --key k " + q(dir + "/a.gltf"), wm::Format::glb},
+      {tool("wm-embed") + " -q --key k --format off < " + q(dir + "/a.ply"), wm::Format::off},
+      {tool("wm-normalize") + " < " + q(in) + " | " + tool("wm-analyze") + " | " + tool("wm-embed") + " -q --key k", wm::Format::wmc},
+      {tool("wm-attack") + " noise --amplitude 0.01 < " + q(dir + "/a.ply"), wm::Format::ply},
+      {tool("wm-attack") + " noise --amplitude 0.01 " + q(dir + "/a.gltf"), wm::Format::glb},
+      {tool("wm-attack") + " --format stl noise --amplitude 0.01 < " + q(dir + "/a.ply"), wm::Format::stl},
+      {tool("wm-normalize") + " < " + q(dir + "/a.ply"), wm::Format::wmc},
+      {tool("wm-normalize") + " < " + q(in) + " | " + tool("wm-analyze"), wm::Format::wmc},
+      {tool("wm-normalize") + " < " + q(dir + "/a.ply") + " | " + tool("wm-analyze") + " | " + tool("wm-synthesize"), wm::Format::ply},
+      {tool("wm-normalize") + " " + q(dir + "/a.gltf") + " | " + tool("wm-analyze") + " | " + tool("wm-synthesize"), wm::Format::glb},
+  };
+  for (const Case& c : cases) {
+    CAPTURE(c.command);
+    auto r = run(c.command);
+    CAPTURE(r.err);
+    REQUIRE(r.status == 0);
+    CHECK(format_of(r.out) == c.expected);
+  }
+}
+
+TEST_CASE("the pipe embed | attack | detect says present, and absent for another key") {
+  auto r = run(tool("wm-embed") + " -q --key K < " + q(blob()) + " | " + tool("wm-attack") +
+               " noise --amplitude 0.05 --seed 1 | " + tool("wm-detect") + " --key K");
+  CAPTURE(r.err);
+  CHECK(r.status == 0);
+  CHECK(r.out.rfind("present ", 0) == 0);
+  auto other = run(tool("wm-embed") + " -q --key K < " + q(blob()) + " | " + tool("wm-attack") +
+                   " noise --amplitude 0.05 --seed 1 | " + tool("wm-detect") + " --key L");
+  CHECK(other.status == 1);
+  CHECK(other.out.rfind("absent ", 0) == 0);
+}
+
+// ---- help, man pages, completions, "did you mean" (issue 18) -------------------------------
+
+namespace {
+
+const char* const kTools[] = {"wm-normalize", "wm-analyze", "wm-embed", "wm-synthesize", "wm-detect", "wm-attack", "wm-compare"};
+const char* const kAttacks[] = {"noise", "taubin", "laplacian", "quantize", "rotate", "scale", "translate", "similarity",
+                                "crop", "reorder", "subdivide", "simplify", "draco", "chain"};
+
+std::string share(const std::string& rel) { return std::string(WM_TOOL_DIR) + "/share/" + rel; }
+
+// The long options of an option list, in --help's form ("  -o,--output TEXT  …") or the man
+// page's (".TP" then "\fB\-o\fR, \fB\-\-output\fR …").
+std::set<std::string> help_options(const std::string& help) {
+  std::set<std::string> names;
+  std::istringstream in(help);
+  bool options = false;
+  for (std::string line; std::getline(in, line);) {
+    if (line == "Options:") options = true;
+    else if (line.empty() || line.back() == ':') options = options && line.empty();
+    if (!options || line.rfind("  -", 0) != 0) continue;
+    std::istringstream words(line.substr(2, line.find(' ', 2) - 2));
+    for (std::string w; std::getline(words, w, ',');)
+      if (w.rfind("--", 0) == 0) names.insert(w);
+  }
+  return names;
+}
+
+std::map<std::string, std::set<std::string>> man_options(const std::string& roff) {
+  std::map<std::string, std::set<std::string>> sections;  // "" = OPTIONS, else the command
+  std::istringstream in(roff);
+  std::string section = "?", prev;
+  for (std::string line; std::getline(in, line); prev = line) {
+    if (line == ".SH OPTIONS") section = "";
+    else if (line.rfind(".SS ", 0) == 0) section = line.substr(4);
+    else if (line.rfind(".SH ", 0) == 0) section = "?";
+    if (section == "?" || prev != ".TP") continue;
+    for (std::size_t at = line.find("\\fB\\-\\-"); at != std::string::npos; at = line.find("\\fB\\-\\-", at + 1)) {
+      std::size_t end = line.find("\\fR", at);
+      std::string name = line.substr(at + 3, end - at - 3);
+      std::string plain;
+      for (std::size_t k = 0; k < name.size(); ++k)
+        if (name.compare(k, 2, "\\-") == 0) plain += '-', ++k;
+        else plain += name[k];
+      sections[section].insert(plain);
+    }
+  }
+  return sections;
+}
+
+}  // namespace
+
+TEST_CASE("--help of every tool: a paragraph, defaults, examples, exit codes, environment, the manual") {
+  for (const char* t : kTools) {
+    CAPTURE(t);
+    auto h = run(tool(t) + " --help");
+    REQUIRE(h.status == 0);
+    CHECK(h.out.find("Examples:\n  " + std::string(t)) != std::string::npos);
+    CHECK(h.out.find("Exit codes:\n  0  success") != std::string::npos);
+    CHECK(h.out.find("Environment:") != std::string::npos);
+    CHECK(h.out.find("man " + std::string(t)) != std::string::npos);
+    CHECK(h.out.find("--threads INT:INT in [0 - 1024]=0") != std::string::npos);  // a default shown
+    CHECK(h.out.size() > 1500);
+  }
+  auto e = run(tool("wm-embed") + " --help");
+  CHECK(e.out.find("--gamma FLOAT:FLOAT in [0 - 1]=0.0004") != std::string::npos);
+  CHECK(e.out.find("WM_KEY") != std::string::npos);
+  CHECK(e.out.find("`ps`") != std::string::npos);  // --key is visible to other users
+  auto d = run(tool("wm-detect") + " --help");
+  CHECK(d.out.find("--pf FLOAT:FLOAT in [1e-300 - 0.4999]=1e-08") != std::string::npos);
+  CHECK(d.out.find("  1  absent") != std::string::npos);
+  auto n = run(tool("wm-attack") + " noise --help");
+  CHECK(n.status == 0);
+  CHECK(n.out.find("--distribution TEXT:{uniform,gaussian}=uniform") != std::string::npos);
+}
+
+TEST_CASE("man pages: every tool's renders with man -l, and lists the options of its --help") {
+  for (const char* t : kTools) {
+    CAPTURE(t);
+    const std::string page = share("man/man1/" + std::string(t) + ".1");
+    REQUIRE(wmtest::file_exists(page));
+    auto m = run("MANWIDTH=100 man -l " + q(page));
+    CHECK(m.status == 0);
+    CHECK(m.out.find("NAME") != std::string::npos);
+    CHECK(m.out.find("EXIT STATUS") != std::string::npos);
+    CHECK(m.err.find("warning") == std::string::npos);
+    auto bytes = wmtest::read_bytes(page);
+    auto sections = man_options(std::string(bytes.begin(), bytes.end()));
+    auto h = run(tool(t) + " --help");
+    CHECK(!sections[""].empty());
+    CHECK(sections[""] == help_options(h.out));
+    if (std::string(t) == "wm-attack")
+      for (const char* a : kAttacks) {
+        CAPTURE(a);
+        auto ha = run(tool(t) + " " + a + " --help");
+        CHECK(sections[a] == help_options(ha.out));
+      }
+  }
+}
+
+TEST_CASE("bash and zsh completions: the tools, their options, wm-attack's attacks") {
+  for (const char* t : kTools) {
+    CAPTURE(t);
+    const std::string f = share("bash-completion/completions/" + std::string(t));
+    auto c = run("bash -c " + q("source " + f + "; complete -p " + t));
+    CHECK(c.status == 0);
+    std::string fn = std::string("_") + t;
+    std::replace(fn.begin(), fn.end(), '-', '_');
+    CHECK(c.out == "complete -F " + fn + " " + t + "\n");
+  }
+  // COMP_WORDS as bash fills them for "wm-attack <TAB>", "wm-embed --ga<TAB>", "wm-attack noise --<TAB>".
+  auto complete = [](const std::string& t, const std::string& words, int cword) {
+    std::string fn = "_" + t;
+    std::replace(fn.begin(), fn.end(), '-', '_');
+    return run("bash -c " + q("source " + share("bash-completion/completions/" + t) + "; COMP_WORDS=(" + words +
+                              "); COMP_CWORD=" + std::to_string(cword) + "; " + fn + "; printf \"%s\\n\" \"${COMPREPLY[@]}\""))
+        .out;
+  };
+  std::string attacks;
+  for (const char* a : kAttacks) attacks += std::string(a) + "\n";
+  CHECK(complete("wm-attack", "wm-attack ''", 1) == attacks);
+  CHECK(complete("wm-embed", "wm-embed --ga", 1) == "--gamma\n");
+  CHECK(complete("wm-embed", "wm-embed --format ''", 2) == "obj\nply\noff\nstl\ngltf\nglb\nwmc\n");
+  const std::string noise = complete("wm-attack", "wm-attack noise --", 2);
+  CHECK(noise.find("--amplitude\n") != std::string::npos);
+  CHECK(noise.find("--out-dir\n") != std::string::npos);
+  CHECK(noise.find("--iterations") == std::string::npos);  // taubin's, not noise's
+  if (run("command -v zsh").status == 0) {
+    for (const char* t : kTools) {
+      CAPTURE(t);
+      const std::string f = share("zsh/site-functions/_" + std::string(t));
+      auto z = run("zsh -n " + q(f));
+      CHECK(z.status == 0);
+      auto bytes = wmtest::read_bytes(f);
+      CHECK(std::string(bytes.begin(), bytes.end()).rfind("#compdef " + std::string(t) + "\n", 0) == 0);
+    }
+  }
+}
+
+TEST_CASE("unknown options and attack names get \"did you mean\"") {
+  auto g = run(tool("wm-embed") + " --gama 0.001 --key k " + q(blob()));
+  CHECK(g.status == 2);
+  CHECK(g.err.find("--gama (did you mean --gamma?)") != std::string::npos);
+  auto a = run(tool("wm-attack") + " nosie " + q(blob()));
+  CHECK(a.status == 2);
+  CHECK(a.err.find("did you mean noise?") != std::string::npos);
+  auto s = run(tool("wm-attack") + " noise --amplitude 0.1 --sed 3 " + q(blob()));
+  CHECK(s.status == 2);
+  CHECK(s.err.find("did you mean --seed?") != std::string::npos);
+  auto far = run(tool("wm-detect") + " --completely-different --key k " + q(blob()));
+  CHECK(far.status == 2);
+  CHECK(far.err.find("did you mean") == std::string::npos);
+}
+
+TEST_CASE("wm-bench --version") {
+  auto v = run(std::string(WM_TOOL_DIR) + "/wm-bench --version");
+  CHECK(v.status == 0);
+  CHECK(v.out.rfind("wm-bench ", 0) == 0);
+}
+
+// ---- outputs that cannot clobber (issue 17) ------------------------------------------------
+
+TEST_CASE("special targets are written into or refused, never replaced; a replaced file keeps its mode") {
+  const std::string dir = wmtest::temp_dir();
+  const std::string in = sample();
+  // Copies of /dev/null and /dev/full made with mknod (the tests run as root in CI).
+  REQUIRE(run("mknod " + q(dir + "/null") + " c 1 3 && mknod " + q(dir + "/full") + " c 1 7").status == 0);
+  auto n = run(tool("wm-attack") + " reorder " + q(in) + " -o " + q(dir + "/null"));
+  CHECK(n.status == 0);
+  auto f = run(tool("wm-attack") + " reorder " + q(in) + " -o " + q(dir + "/full"));
+  CHECK(f.status == 4);
+  CHECK(f.err == "wm-attack: error: " + dir + "/full: write failed: No space left on device\n");
+  CHECK(run("test -c " + q(dir + "/null") + " && test -c " + q(dir + "/full")).status == 0);
+  // A symbolic link is refused, and neither it nor the file it points to changes.
+  wmtest::write_text(dir + "/target.obj", "precious\n");
+  REQUIRE(run("ln -s target.obj " + q(dir + "/link.obj")).status == 0);
+  auto l = run(tool("wm-attack") + " reorder " + q(in) + " -o " + q(dir + "/link.obj"));
+  CHECK(l.status == 4);
+  CHECK(l.err.find("is a symbolic link") != std::string::npos);
+  CHECK(run("test -L " + q(dir + "/link.obj")).status == 0);
+  CHECK(wmtest::read_bytes(dir + "/target.obj") == text("precious\n"));
+  // A FIFO is written into: its reader gets the mesh.
+  auto fifo = bash("mkfifo " + q(dir + "/fifo") + "; cat " + q(dir + "/fifo") + " > " + q(dir + "/got") + " & " +
+                   tool("wm-attack") + " reorder " + q(in) + " -o " + q(dir + "/fifo") + "; s=$?; wait; exit $s");
+  CHECK(fifo.status == 0);
+  CHECK(run("test -p " + q(dir + "/fifo")).status == 0);
+  CHECK(wm::read_document_file(dir + "/got").mesh.num_faces() == 3072);
+  // A directory is refused.
+  run("mkdir " + q(dir + "/folder.obj"));
+  auto d = run(tool("wm-attack") + " reorder " + q(in) + " -o " + q(dir + "/folder.obj"));
+  CHECK(d.status == 4);
+  CHECK(d.err.find("is a directory") != std::string::npos);
+  // The mode of a replaced output is kept; a new one gets 0666 minus the umask.
+  wmtest::write_text(dir + "/private.obj", "old\n");
+  run("chmod 0640 " + q(dir + "/private.obj"));
+  REQUIRE(run(tool("wm-attack") + " reorder " + q(in) + " -o " + q(dir + "/private.obj")).status == 0);
+  CHECK(run("stat -c %a " + q(dir + "/private.obj")).out == "640\n");
+  REQUIRE(run("umask 027; " + tool("wm-attack") + " reorder " + q(in) + " -o " + q(dir + "/new.obj")).status == 0);
+  CHECK(run("stat -c %a " + q(dir + "/new.obj")).out == "640\n");
+  // Nothing else was left in the folder (no temporary).
+  CHECK(wmtest::list_dir(dir) == std::vector<std::string>{"fifo", "folder.obj", "full", "got", "link.obj", "new.obj",
+                                                         "null", "private.obj", "target.obj"});
+}
+
+TEST_CASE("8 concurrent writers of one .gltf: one consistent result, its .gltf and .bin from the same run") {
+  const std::string dir = wmtest::temp_dir();
+  REQUIRE(run(tool("wm-attack") + " reorder " + q(sample()) + " -o " + q(dir + "/in.glb")).status == 0);
+  REQUIRE(run(tool("wm-attack") + " reorder " + q(dir + "/in.glb") + " -o " + q(dir + "/in.gltf")).status == 0);
+  REQUIRE(wmtest::file_exists(dir + "/in.bin"));
+  // What each seed writes when alone.
+  std::vector<std::pair<std::vector<std::uint8_t>, std::vector<std::uint8_t>>> alone;
+  for (int s = 0; s < 8; ++s) {
+    const std::string d = dir + "/alone" + std::to_string(s);
+    REQUIRE(run(tool("wm-attack") + " noise --amplitude 0.1 --seed " + std::to_string(s) + " " + q(dir + "/in.gltf") +
+                " --out-dir " + q(d)).status == 0);
+    REQUIRE(wmtest::list_dir(d) == std::vector<std::string>{"in.gltf", "in_1.bin"});  // in.bin is the input's
+    alone.emplace_back(wmtest::read_bytes(d + "/in.gltf"), wmtest::read_bytes(d + "/in_1.bin"));
+  }
+  for (int round = 0; round < 5; ++round) {
+    CAPTURE(round);
+    std::string script;
+    for (int s = 0; s < 8; ++s)
+      script += tool("wm-attack") + " noise --amplitude 0.1 --seed " + std::to_string(s) + " " + q(dir + "/in.gltf") +
+                " --out-dir " + q(dir + "/race") + " --threads 1 &\n";
+    REQUIRE(bash(script + "wait").status == 0);
+    const auto gltf = wmtest::read_bytes(dir + "/race/in.gltf"), bin = wmtest::read_bytes(dir + "/race/in_1.bin");
+    bool consistent = false;
+    for (const auto& a : alone) consistent = consistent || (a.first == gltf && a.second == bin);
+    CHECK(consistent);
+    CHECK(wmtest::list_dir(dir + "/race") == std::vector<std::string>{"in.gltf", "in_1.bin"});
+  }
+}
+
+TEST_CASE("temporaries: removed on SIGTERM and SIGINT, named after target and tool, and a killed run's removed by the next") {
+  const std::string dir = wmtest::temp_dir();
+  const std::string in = blob();
+  // A stale temporary of a process that no longer exists, and one of a live process (this one).
+  auto dead = run("sh -c 'echo $$'");
+  const std::string stale = ".m.obj.wm-embed." + dead.out.substr(0, dead.out.size() - 1) + ".tmp.0badc0de";
+  const std::string live = ".m.obj.wm-embed." + std::to_string(::getpid()) + ".tmp.0000beef";
+  wmtest::write_text(dir + "/" + stale, "partial");
+  wmtest::write_text(dir + "/" + live, "being written");
+  wmtest::write_text(dir + "/.notes.tmp.txt", "not ours");
+  REQUIRE(run(tool("wm-attack") + " reorder " + q(sample()) + " -o " + q(dir + "/other.obj")).status == 0);
+  CHECK(wmtest::list_dir(dir) == std::vector<std::string>{".m.obj.wm-embed." + std::to_string(::getpid()) + ".tmp.0000beef",
+                                                         ".notes.tmp.txt", "other.obj"});
+  run("rm -f " + q(dir + "/" + live));
+  // Interrupted runs, at different moments: no temporary is left, an old output stays whole.
+  REQUIRE(run(tool("wm-embed") + " -q --key k " + q(in) + " -o " + q(dir + "/m.obj")).status == 0);
+  const auto before = wmtest::read_bytes(dir + "/m.obj");
+  for (const char* sig : {"TERM", "INT", "KILL"})
+    for (const char* delay : {"0.3", "0.8", "1.5"}) {
+      CAPTURE(sig);
+      CAPTURE(delay);
+      bash(tool("wm-embed") + " -q --key other " + q(in) + " -o " + q(dir + "/m.obj") + " & p=$!; sleep " + delay +
+           "; kill -" + sig + " $p; wait $p");
+      const auto names = wmtest::list_dir(dir);
+      if (std::string(sig) != "KILL") CHECK(names == std::vector<std::string>{".notes.tmp.txt", "m.obj", "other.obj"});
+      const auto now = wmtest::read_bytes(dir + "/m.obj");
+      CHECK(now.size() > 1000000);  // the old output or the new one, never a part
+      for (const auto& n : names)
+        if (n.find(".tmp.") != std::string::npos && n != ".notes.tmp.txt") CHECK(n.rfind(".m.obj.wm-embed.", 0) == 0);
+    }
+  // After a SIGKILL the next run into the folder cleans up.
+  REQUIRE(run(tool("wm-attack") + " reorder " + q(sample()) + " -o " + q(dir + "/other.obj")).status == 0);
+  CHECK(wmtest::list_dir(dir) == std::vector<std::string>{".notes.tmp.txt", "m.obj", "other.obj"});
+  (void)before;
+}
+
+TEST_CASE("text and data on stdout: a full disk, a closed stdout, a closed pipe are exit 4 with a message, in every tool") {
+  const std::string dir = wmtest::temp_dir();
+  const std::string mesh = dir + "/m.obj", marked = dir + "/marked.obj";
+  wmtest::write_bytes(mesh, wmtest::read_bytes(blob()));
+  REQUIRE(run(tool("wm-embed") + " -q --key k " + q(mesh) + " -o " + q(marked)).status == 0);
+  for (const StdoutCase& c : stdout_cases(mesh, marked)) {
+    CAPTURE(c.tool);
+    const std::string prefix = std::string(c.tool) + ": error: <stdout>: ";
+    auto full = bash(c.command + " > /dev/full");
+    CHECK(full.status == 4);
+    CHECK(full.err.find(prefix + "write failed: No space left on device") != std::string::npos);
+    auto closed = bash(c.command + " >&-");
+    CHECK(closed.status == 4);
+    CHECK(closed.err.find(prefix + "stdout is closed") != std::string::npos);
+    // The reader is gone before the tool writes (SIGPIPE is a failed write, not a silent death).
+    auto pipe = bash("{ sleep 0.5; " + c.command + "; echo $? > " + q(dir + "/status") + "; } | true; cat " + q(dir + "/status"));
+    CHECK(pipe.out == "4\n");
+    CHECK(pipe.err.find(prefix + "write failed: the reader of the pipe has gone (Broken pipe)") != std::string::npos);
+  }
+  // | head -c 10 on an output larger than a pipe's buffer.
+  for (const char* t : {"wm-normalize", "wm-embed", "wm-attack", "wm-synthesize"})
+    for (const StdoutCase& c : stdout_cases(mesh, marked))
+      if (c.tool == std::string(t)) {
+        CAPTURE(t);
+        auto h = bash("set -o pipefail; " + c.command + " | head -c 10 > /dev/null");
+        CHECK(h.status == 4);
+        CHECK(h.err.find(std::string(t) + ": error: <stdout>: write failed") != std::string::npos);
+      }
+  // --help through a closed stdout.
+  CHECK(run(tool("wm-embed") + " --help > /dev/full").status == 4);
+}
+
+TEST_CASE("keys: a key file readable by others warns, a key passed as --key-file's path is never echoed") {
+  const std::string dir = wmtest::temp_dir();
+  REQUIRE(run(tool("wm-embed") + " -q --key k " + q(blob()) + " -o " + q(dir + "/m.obj")).status == 0);
+  wmtest::write_text(dir + "/key.txt", "k\n");
+  run("chmod 644 " + q(dir + "/key.txt"));
+  auto open = run(tool("wm-detect") + " --key-file " + q(dir + "/key.txt") + " " + q(dir + "/m.obj"));
+  CHECK(open.status == 0);
+  CHECK(open.err.find("wm-detect: warning: the key file given to --key-file can be read by other users") != std::string::npos);
+  CHECK(run(tool("wm-detect") + " -q --key-file " + q(dir + "/key.txt") + " " + q(dir + "/m.obj")).err.empty());
+  run("chmod 600 " + q(dir + "/key.txt"));
+  auto priv = run(tool("wm-detect") + " --key-file " + q(dir + "/key.txt") + " " + q(dir + "/m.obj"));
+  CHECK(priv.status == 0);
+  CHECK(priv.err.empty());
+  // The key typed where its file's name belongs.
+  auto typo = run(tool("wm-detect") + " --key-file 'correct horse battery staple' " + q(dir + "/m.obj"));
+  CHECK(typo.status == 2);
+  CHECK(typo.err.find("horse") == std::string::npos);
+  CHECK(typo.err.find("cannot read the file given to --key-file (No such file or directory)") != std::string::npos);
+  auto none = run("env -u WM_KEY " + tool("wm-detect") + " " + q(dir + "/m.obj"));
+  CHECK(none.status == 2);
+  CHECK(none.err.find("--key-file FILE, the environment variable WM_KEY, or --key TEXT") != std::string::npos);
+  CHECK(run("WM_KEY=k " + tool("wm-detect") + " " + q(dir + "/m.obj")).status == 0);
+}
+
+TEST_CASE("wm-normalize refuses a mesh without faces like every other tool") {
+  expect_input_error("points.obj", text("v 0 0 0\nv 1 0 0\nv 0 1 0\n"), "no faces");
+}
+
+// ---- originals are never replaced by accident (issue 11) -----------------------------------
+
+TEST_CASE("an output equal to an input is refused unless --in-place, which replaces it atomically") {
+  const std::string dir = wmtest::temp_dir();
+  wmtest::write_bytes(dir + "/a.obj", wmtest::read_bytes(sample()));
+  wmtest::write_bytes(dir + "/b.obj", wmtest::read_bytes(sample()));
+  run("chmod 600 " + q(dir + "/a.obj"));
+  const auto original = wmtest::read_bytes(sample());
+  auto same = run(tool("wm-attack") + " noise --amplitude 0.1 " + q(dir + "/a.obj") + " -o " + q(dir + "/a.obj"));
+  CHECK(same.status == 2);
+  CHECK(same.err == "wm-attack: error: " + dir + "/a.obj: is one of the inputs: give --in-place to replace it, or another output name\n");
+  // Through another spelling of the same file.
+  auto other = run("cd " + q(dir) + " && " + tool("wm-attack") + " noise --amplitude 0.1 a.obj -o ./a.obj");
+  CHECK(other.status == 2);
+  auto folder = run(tool("wm-attack") + " noise --amplitude 0.1 " + q(dir + "/a.obj") + " " + q(dir + "/b.obj") +
+                    " --out-dir " + q(dir));
+  CHECK(folder.status == 2);
+  CHECK(wmtest::read_bytes(dir + "/a.obj") == original);
+  CHECK(wmtest::read_bytes(dir + "/b.obj") == original);
+  // --out-dir of the input's folder with another format is no replacement.
+  CHECK(run(tool("wm-normalize") + " " + q(dir + "/a.obj") + " --out-dir " + q(dir)).status == 0);
+  CHECK(wmtest::file_exists(dir + "/a.wmc"));
+  // --in-place with -o, and --in-place alone (every input, in its own format).
+  CHECK(run(tool("wm-attack") + " --in-place noise --amplitude 0.1 " + q(dir + "/a.obj") + " -o " + q(dir + "/a.obj")).status == 0);
+  CHECK(wmtest::read_bytes(dir + "/a.obj") != original);
+  CHECK(run("stat -c %a " + q(dir + "/a.obj")).out == "600\n");
+  auto alone = run(tool("wm-normalize") + " --in-place " + q(dir + "/b.obj") + " " + q(dir + "/a.wmc"));
+  CHECK(alone.status == 0);
+  CHECK(wm::read_document_file(dir + "/b.obj").format == wm::Format::obj);
+  CHECK(wm::read_document_file(dir + "/b.obj").mesh.num_faces() == 3072);
+  CHECK(wmtest::read_bytes(dir + "/b.obj") != original);
+  CHECK(wmtest::list_dir(dir) == std::vector<std::string>{"a.obj", "a.wmc", "b.obj"});
+  CHECK(run(tool("wm-attack") + " --in-place noise --amplitude 0.1 < " + q(dir + "/b.obj")).status == 2);
+}
+
+// ---- one loop, one behaviour (issues 15 and 11) --------------------------------------------
+
+TEST_CASE("every tool: a bad input is reported, the others go on; the outputs do not depend on the thread count") {
+  const std::string dir = wmtest::temp_dir();
+  run("mkdir -p " + q(dir + "/in"));
+  for (const char* n : {"a", "b", "c", "d"}) wmtest::write_bytes(dir + "/in/" + n + ".obj", wmtest::read_bytes(sample()));
+  wmtest::write_text(dir + "/in/bad.obj", "v 0 0 0\nf 1 2 3\n");
+  const std::string inputs = q(dir + "/in/a.obj") + " " + q(dir + "/in/bad.obj") + " " + q(dir + "/in/b.obj") + " " +
+                             q(dir + "/in/c.obj") + " " + q(dir + "/in/d.obj");
+  for (const char* t : {"wm-normalize", "wm-attack"}) {
+    CAPTURE(t);
+    std::vector<std::string> listing;
+    std::vector<std::vector<std::uint8_t>> first;
+    for (int threads : {1, 2, 0}) {
+      const std::string out = dir + "/" + t + std::to_string(threads);
+      auto r = run(tool(t) + " --threads " + std::to_string(threads) + (std::string(t) == "wm-attack" ? " reorder" : "") +
+                   " --out-dir " + q(out) + " " + inputs);
+      CAPTURE(r.err);
+      CHECK(r.status == 3);
+      CHECK(count_lines(r.err) == 1);
+      CHECK(r.err.find(dir + "/in/bad.obj") != std::string::npos);
+      const auto names = wmtest::list_dir(out);
+      CHECK(names.size() == 4);
+      if (listing.empty()) {
+        listing = names;
+        for (const auto& n : names) first.push_back(wmtest::read_bytes(out + "/" + n));
+      } else {
+        CHECK(names == listing);
+        for (std::size_t k = 0; k < names.size(); ++k) CHECK(wmtest::read_bytes(out + "/" + names[k]) == first[k]);
+      }
+    }
+  }
+}
+
+TEST_CASE("--json: exactly one line per input, failures included, in input order, then a summary line") {
+  const std::string dir = wmtest::temp_dir();
+  REQUIRE(run(tool("wm-embed") + " -q --key k " + q(blob()) + " -o " + q(dir + "/m.obj")).status == 0);
+  const std::string three = q(dir + "/m.obj") + " " + q(dir + "/missing.obj") + " " + q(blob());
+  struct Case {
+    std::string command, counted;
+    int status;
+  } cases[] = {
+      {tool("wm-detect") + " --json --key k " + three, "present", 3},
+      {tool("wm-analyze") + " --info --json " + three, "analysed", 3},
+      {tool("wm-normalize") + " --json --out-dir " + q(dir + "/n") + " " + three, "written", 3},
+      {tool("wm-attack") + " --json --out-dir " + q(dir + "/a") + " reorder " + three, "attacked", 3},
+      {tool("wm-embed") + " --json --key k --out-dir " + q(dir + "/e") + " " + three, "marked", 3},
+  };
+  for (const Case& c : cases) {
+    CAPTURE(c.command);
+    auto r = run(c.command);
+    CHECK(r.status == c.status);
+    std::vector<nlohmann::json> lines;
+    std::istringstream in(r.out);
+    for (std::string line; std::getline(in, line);) lines.push_back(nlohmann::json::parse(line));
+    REQUIRE(lines.size() == 4);
+    CHECK(lines[0]["file"] == dir + "/m.obj");
+    CHECK(lines[0]["status"] == "ok");
+    CHECK(lines[1]["file"] == dir + "/missing.obj");
+    CHECK(lines[1]["status"] == "error");
+    CHECK(lines[1]["exit_code"] == 3);
+    CHECK(lines[1]["error"].get<std::string>().find("cannot open file") != std::string::npos);
+    CHECK(lines[2]["file"] == blob());
+    const nlohmann::json& s = lines[3]["summary"];
+    CHECK(s["files"] == 3);
+    CHECK(s["failed"] == 1);
+    CHECK(s[c.counted] == (c.counted == "present" ? 1 : 2));
+  }
+  // One input: its line alone, as before (scripts parse it as one object).
+  auto one = run(tool("wm-detect") + " --json --key k " + q(dir + "/m.obj"));
+  CHECK(count_lines(one.out) == 1);
+}
+
+TEST_CASE("on a terminal a run of several inputs ends with one summary line") {
+  const std::string dir = wmtest::temp_dir();
+  REQUIRE(run(tool("wm-embed") + " -q --key k " + q(blob()) + " -o " + q(dir + "/m.obj")).status == 0);
+  auto r = run("script -qec " + q(tool("wm-detect") + " --key k " + dir + "/m.obj " + blob() + " " + dir + "/none.obj") +
+               " /dev/null");
+  CHECK(r.out.find("wm-detect: 3 files, 1 present, 1 absent, 1 failed, ") != std::string::npos);
+  // Not on a pipe.
+  auto p = run(tool("wm-detect") + " --key k " + q(dir + "/m.obj") + " " + q(blob()));
+  CHECK(p.err.empty());
 }

@@ -1,4 +1,4 @@
-// Options shared by wm-embed and wm-detect: the watermarking map (design.md §6).
+// Options shared by wm-embed and wm-detect: the watermarking map (paper §4.3.1; docs/keymap.md).
 #pragma once
 
 #include <CLI/CLI.hpp>

@@ -75,7 +75,7 @@ Detection detect(const std::string& file, const std::string& key) {
   d.err = r.err;
   if (!r.out.empty()) {
     auto j = nlohmann::json::parse(r.out.substr(0, r.out.find('\n')));
-    d.detected = j["detected"].get<bool>();
+    d.detected = j.value("detected", false);  // a failure's line has "status":"error" and no verdict
     d.z = j["z"].is_number() ? j["z"].get<double>() : 0.0;
   }
   return d;
@@ -202,11 +202,15 @@ TEST_CASE("wm-embed --out-dir: names and formats kept, a broken file reported, t
     CHECK(j["buffers"][0]["uri"] == "b_1.bin");
   }
 
-  // JSON: one line per input, in input order.
+  // JSON: one line per input, in input order, then the summary line.
   std::vector<nlohmann::json> lines;
   std::istringstream out(r.out);
   for (std::string line; std::getline(out, line);) lines.push_back(nlohmann::json::parse(line));
-  REQUIRE(lines.size() == 4);
+  REQUIRE(lines.size() == 5);
+  CHECK(lines[4]["summary"]["files"] == 4);
+  CHECK(lines[4]["summary"]["marked"] == 3);
+  CHECK(lines[4]["summary"]["failed"] == 1);
+  lines.pop_back();
   const char* names[] = {"a.glb", "broken.glb", "b.gltf", "c.obj"};
   for (std::size_t i = 0; i < 4; ++i) {
     INFO(lines[i].dump());

@@ -1097,3 +1097,18 @@ TEST_CASE("on a terminal a run of several inputs ends with one summary line") {
   auto p = run(tool("wm-detect") + " --key k " + q(dir + "/m.obj") + " " + q(blob()));
   CHECK(p.err.empty());
 }
+
+TEST_CASE("cmake --install puts the man pages and completions where man and the shells find them") {
+  const std::string prefix = wmtest::temp_dir();
+  auto i = run("cmake --install " + q(WM_TOOL_DIR) + " --prefix " + q(prefix));
+  CAPTURE(i.err);
+  REQUIRE(i.status == 0);
+  for (const char* t : kTools) {
+    CAPTURE(t);
+    CHECK(wmtest::file_exists(prefix + "/bin/" + t));
+    CHECK(run("MANPATH=" + q(prefix + "/share/man") + " man -w " + t).out == prefix + "/share/man/man1/" + t + ".1\n");
+    CHECK(run("man -l " + q(prefix + "/share/man/man1/" + std::string(t) + ".1")).status == 0);
+    CHECK(wmtest::file_exists(prefix + "/share/bash-completion/completions/" + t));
+    CHECK(wmtest::file_exists(prefix + "/share/zsh/site-functions/_" + std::string(t)));
+  }
+}

@@ -23,6 +23,8 @@ if ((tests)); then
   # python3 (scripts/function_lengths.py); a one-node Slurm cluster on localhost for the cluster
   # pipeline's test (pipelines/slurm/, docs/cluster.md), started by the test itself.
   packages+=(python3 slurm-wlm munge)
+  # The tools' tests: man pages rendered (man -l), bash and zsh completions run.
+  packages+=(man-db groff-base zsh)
   # Node.js runs the glTF validator; a machine may already have it from elsewhere (with its own npm).
   command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
 fi

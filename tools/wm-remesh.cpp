@@ -1,8 +1,6 @@
 // wm-remesh: any triangle mesh to a semi-regular one (wm/remesh.hpp, docs/remesh.md), written in
 // the input's format with its attributes interpolated (wm/rewrite.hpp). Thin: parse, call libwm,
 // report.
-#include <cstdio>
-#include <mutex>
 #include <sstream>
 
 #include "cli.hpp"
@@ -10,24 +8,29 @@
 #include "wm/error.hpp"
 #include "wm/remesh.hpp"
 #include "wm/rewrite.hpp"
-#include "wm/threads.hpp"
 
 namespace {
 
-const char* kTool = "wm-remesh";
-
-std::string stem_of(const std::string& path) {
-  std::string base = path.substr(path.find_last_of('/') == std::string::npos ? 0 : path.find_last_of('/') + 1);
-  const auto dot = base.find_last_of('.');
-  return dot == std::string::npos ? base : base.substr(0, dot);
-}
+const wmcli::ToolInfo kInfo{
+    "wm-remesh",
+    "remesh a triangle mesh to subdivision connectivity (semi-regular), so that it can be marked",
+    "Remesh a triangle mesh to subdivision connectivity: a base mesh made by flattened half-edge collapses, split J "
+    "times 1-to-4, every vertex mapped back onto the input surface (MAPS-style parameterization). Output in the "
+    "input's format with its attributes interpolated; components that cannot be remeshed are passed through and "
+    "reported. The result is what wm-embed marks.",
+    {{"wm-remesh model.obj -o remeshed.obj", "Remesh with the defaults (J = 4, about the input's face count)."},
+     {"wm-remesh --levels 5 --faces 200000 scan.ply -o scan-sr.ply", "Five levels, a given output size."},
+     {"wm-remesh in.glb | wm-embed --key-file key.txt > marked.glb", "Remesh, then mark, in a pipe."}},
+    false,
+    true,
+    "remeshed",
+    ""};
 
 std::string report_json(const std::string& file, const std::string& out, const wm::RemeshResult& r,
                         const wm::Comparison* cmp, const wm::RemeshQuality& q) {
   using wmcli::json_number;
   std::ostringstream o;
-  o << "{\"tool\":\"wm-remesh\",\"version\":\"" << WM_VERSION << "\",\"file\":" << wmcli::json_string(file)
-    << ",\"output\":" << wmcli::json_string(out) << ",\"levels\":" << r.levels << ",\"faces\":" << r.mesh.num_faces()
+  o << wmcli::json_head(file) << ",\"output\":" << wmcli::json_string(out) << ",\"levels\":" << r.levels << ",\"faces\":" << r.mesh.num_faces()
     << ",\"vertices\":" << r.mesh.num_vertices();
   if (cmp)
     o << ",\"mrms_percent\":" << json_number(cmp->mrms_percent)
@@ -52,16 +55,37 @@ std::string report_json(const std::string& file, const std::string& out, const w
   return o.str();
 }
 
+// Remeshes one input and writes it where the session says.
+wmcli::Result remesh_one(const wmcli::Session& session, const wmcli::Common& common, const wm::RemeshOptions& options,
+                         const wmcli::Input& in) {
+  const wm::Document doc =
+      wmcli::read_mesh_document(in.path, "remeshing reads OBJ, PLY, OFF, STL or glTF, not a .wmc stream");
+  const wm::RemeshResult r = wm::remesh_rewrite(doc, options);
+  const wmcli::Destination dest = session.destination(in, doc.format, doc.format);
+  if (!wm::is_mesh_format(dest.format))
+    throw wm::UsageError(std::string("remeshing writes mesh files, not ") + wm::format_name(dest.format));
+  const wm::Output o = wm::rewrite_document(doc, r.rewrite, wmcli::write_options(dest.path, dest.format));
+  for (const auto& w : doc.warnings) wmcli::warn(in.name + ": " + w);
+  for (const auto& w : o.warnings) wmcli::warn(in.name + ": " + w);
+  for (const auto& c : r.components)
+    if (!c.remeshed) wmcli::warn(in.name + ":component " + std::to_string(c.component) + ": passed through: " + c.reason);
+  wmcli::write_output(dest.path, o);
+  wmcli::Result res;
+  if (common.json) {
+    const wm::RemeshQuality q = wm::remesh_quality(doc, r);
+    const wm::Comparison cmp = wm::compare_meshes(doc.mesh, r.mesh, {}, in.name, dest.path);
+    res.json = report_json(in.name, wmcli::display_name(dest.path), r, &cmp, q);
+  }
+  return res;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Remesh a triangle mesh to subdivision connectivity: a base mesh made by flattened half-edge "
-               "collapses, split J times 1-to-4, every vertex mapped back onto the input surface (MAPS-style "
-               "parameterization). Output in the input's format with its attributes interpolated.",
-               kTool};
+  CLI::App app{kInfo.description, kInfo.name};
   wmcli::Common common;
   wm::RemeshOptions options;
-  wmcli::add_common(app, common);
+  wmcli::add_common(app, common, kInfo);
   app.add_option("--levels,-J", options.levels, "Number of 1-to-4 splits of the base (J)")
       ->check(CLI::Range(0, 8))
       ->capture_default_str();
@@ -77,52 +101,8 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
 
-  return wmcli::run(kTool, app, argc, argv, common, [&]() {
-    auto inputs = wmcli::input_paths(common);
-    if (common.json && common.out_dir.empty() && (common.output.empty() || common.output == "-"))
-      throw wm::UsageError("--json prints on stdout: write the result with -o or --out-dir");
-    std::vector<std::string> json(inputs.size());
-    std::mutex log;
-    int status = wmcli::for_each_input(kTool, inputs.size(), [&](std::size_t i) {
-      const std::string& path = inputs[i];
-      const std::string name = wmcli::display_name(path);
-      auto bytes = wmcli::read_input(path);
-      if (!bytes.empty() && wm::detect_format(bytes.data(), bytes.size()) == wm::Format::wmc)
-        throw wm::InputError(name, "", "a .wmc stream is not a mesh file: remeshing reads OBJ, PLY, OFF, STL or glTF");
-      wm::ReadOptions ro;
-      if (path != "-") {
-        auto slash = path.find_last_of('/');
-        ro.base_dir = slash == std::string::npos ? "." : path.substr(0, slash);
-      }
-      const wm::Document doc = wm::read_document(std::move(bytes), name, ro);
-      const wm::RemeshResult r = wm::remesh_rewrite(doc, options);
-      const wm::Format format = wmcli::output_format(common, doc.format);
-      if (!wm::is_mesh_format(format))
-        throw wm::UsageError(std::string("wm-remesh writes mesh files, not ") + wm::format_name(format));
-      const std::string out = wmcli::output_path(common, path, format, inputs.size());
-      wm::WriteOptions wo;
-      wo.format = format;
-      if (out != "-") wo.output_stem = stem_of(out);
-      const wm::Output o = wm::rewrite_document(doc, r.rewrite, wo);
-      {
-        std::lock_guard<std::mutex> lock(log);
-        if (!common.quiet) {
-          for (const auto& w : doc.warnings) wmcli::warn(kTool, name + ": " + w);
-          for (const auto& w : o.warnings) wmcli::warn(kTool, name + ": " + w);
-          for (const auto& c : r.components)
-            if (!c.remeshed)
-              wmcli::warn(kTool, name + ":component " + std::to_string(c.component) + ": passed through: " + c.reason);
-        }
-      }
-      wmcli::write_output(out, o);
-      if (common.json) {
-        const wm::RemeshQuality q = wm::remesh_quality(doc, r);
-        const wm::Comparison cmp = wm::compare_meshes(doc.mesh, r.mesh, {}, name, out);
-        json[i] = report_json(name, out, r, &cmp, q);
-      }
-    });
-    for (const auto& j : json)
-      if (!j.empty()) std::printf("%s\n", j.c_str());
-    return status;
+  return wmcli::run(kInfo, app, argc, argv, common, [&]() {
+    wmcli::Session session(kInfo, common, wmcli::Natural::same);
+    return session.each([&](const wmcli::Input& in) { return remesh_one(session, common, options, in); });
   });
 }

@@ -19,6 +19,7 @@ find_package(TBB REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(draco REQUIRED)
+find_package(meshoptimizer REQUIRED)    # EXT_meshopt_compression (Debian libmeshoptimizer-dev)
 find_package(OpenMesh REQUIRED)
 find_package(Boost 1.74 REQUIRED)          # header-only parts: Boost.Math erfc_inv
 find_package(PkgConfig REQUIRED)
@@ -56,6 +57,7 @@ add_library(wm
   libwm/src/io/gltf/gltf.cpp
   libwm/src/io/gltf/asset.cpp
   libwm/src/io/gltf/draco.cpp
+  libwm/src/io/gltf/meshopt.cpp
   libwm/src/io/gltf/rewrite.cpp
   libwm/src/io/wmc.cpp
   # method: the paper (pose, hierarchy, wavelet, keyed map, embedding, detection)
@@ -87,7 +89,7 @@ target_compile_definitions(wm PRIVATE WM_VERSION="${PROJECT_VERSION}")
 target_include_directories(wm SYSTEM PRIVATE ${OpenMesh_INCLUDE_DIRS} /usr/include/draco)
 target_link_libraries(wm
   PUBLIC Eigen3::Eigen
-  PRIVATE TBB::tbb nlohmann_json::nlohmann_json draco::draco PkgConfig::SODIUM Boost::headers)
+  PRIVATE TBB::tbb nlohmann_json::nlohmann_json draco::draco meshoptimizer::meshoptimizer PkgConfig::SODIUM Boost::headers)
 target_link_libraries(wm PRIVATE OpenMeshCore OpenMeshTools)  # simplify, Loop (attack/simplify.cpp, attack/loop.cpp)
 
 # ---- tools ---------------------------------------------------------------
@@ -146,6 +148,7 @@ if(WM_BUILD_TESTS)
   add_dependencies(test_attack wm-attack wm-normalize)  # they run the programs
   add_dependencies(test_compare wm-attack wm-compare)
   add_dependencies(test_rewrite wm-attack)
+  add_dependencies(test_io_gltf wm-embed wm-detect)  # the EXT_meshopt_compression cases mark and detect
   add_dependencies(test_tools ${WM_TOOLS})  # it runs the programs
   add_dependencies(test_bulk ${WM_TOOLS})  # it runs the programs and the npm glTF tools
   target_link_libraries(test_tools PRIVATE draco::draco)  # it makes a Draco file

@@ -6,7 +6,7 @@ cd "$(dirname "$0")/.."
 packages=(
   build-essential cmake pkg-config
   libeigen3-dev libtbb-dev libcli11-dev nlohmann-json3-dev libstb-dev libtinygltf-dev
-  libdraco-dev libopenmesh-dev libboost-math-dev libsodium-dev doctest-dev
+  libdraco-dev libmeshoptimizer-dev libopenmesh-dev libboost-math-dev libsodium-dev doctest-dev
   # The experiments of pipelines/ (docs/results.md): JSON in shell, plots, headless renders.
   jq gnuplot-nox fonts-dejavu-core f3d xvfb xauth libgl1-mesa-dri
 )

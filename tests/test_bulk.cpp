@@ -421,12 +421,13 @@ TEST_CASE("Makefile.examples PREPARE=3: real glTF assets prepared by subdivision
   require_valid(outputs);
 }
 
-TEST_CASE("real-world tools: a meshopt-compressed file is refused with a message that says so") {
+TEST_CASE("real-world tools: a meshopt-compressed file (gltfpack -c) is read and the mark detected") {
   const std::string dir = wmtest::temp_dir();
   write_blob(dir + "/blob.glb", wm::Format::glb);
   REQUIRE(run(tool("wm-embed") + " -q --key " + q(kKey) + " " + q(dir + "/blob.glb") + " -o " + q(dir + "/m.glb")).status == 0);
   REQUIRE(run(npm_tool("gltfpack") + " -i " + q(dir + "/m.glb") + " -o " + q(dir + "/c.glb") + " -c").status == 0);
   Detection d = detect(dir + "/c.glb", kKey);
-  CHECK(d.status == 3);
-  CHECK(d.err.find("EXT_meshopt_compression") != std::string::npos);
+  INFO(d.err);
+  CHECK(d.status == 0);
+  CHECK(d.detected);
 }

@@ -963,3 +963,159 @@ TEST_CASE("large: a 1M-face GLB reads and writes back") {
   CHECK(r.mesh.num_vertices() == m.num_vertices());
   CHECK(r.mesh.positions[3] == double(static_cast<float>(p[3])));
 }
+
+// ================================================================================================
+// EXT_meshopt_compression
+// ================================================================================================
+
+namespace {
+
+std::string q(const std::string& s) { return "'" + s + "'"; }
+
+// An npm command-line tool of package.json, run with node.
+std::string npm_tool(const std::string& name) {
+  const std::string bin = wmtest::source_dir() + "/node_modules/.bin/" + name;
+  INFO(bin << " is missing: run `npm ci` in " << wmtest::source_dir());
+  REQUIRE(wmtest::file_exists(bin));
+  return wmtest::node_binary() + " " + q(bin);
+}
+
+// wm-detect's verdict: exit status and z.
+struct Verdict {
+  int status = -1;
+  double z = 0;
+  std::string err;
+};
+Verdict detect(const std::string& file, const std::string& key) {
+  auto r = wmtest::run(wmtest::tool("wm-detect") + " -q --json --key " + q(key) + " " + q(file));
+  Verdict v{r.status, 0.0, r.err};
+  if (!r.out.empty()) {
+    Json j = Json::parse(r.out.substr(0, r.out.find('\n')));
+    if (j["z"].is_number()) v.z = j["z"].get<double>();
+  }
+  return v;
+}
+
+bool uses_meshopt(const std::string& path) {
+  gl::Asset a = load(path);
+  for (const Json& e : gl::array_member(a.json, "extensionsRequired", path))
+    if (e == "EXT_meshopt_compression") return !a.meshopt.empty();
+  return false;
+}
+
+// The compressed bytes of every meshopt bufferView, by view index.
+std::map<std::size_t, std::vector<std::uint8_t>> compressed_views(const gl::Asset& a) {
+  std::map<std::size_t, std::vector<std::uint8_t>> out;
+  for (const gl::MeshoptView& m : a.meshopt) {
+    const std::uint8_t* p = a.buffers[m.source].bytes.data() + m.source_offset;
+    out[m.view].assign(p, p + m.source_length);
+  }
+  return out;
+}
+
+// Our decoder against an independent one: gltf-transform copy writes the file decompressed
+// (meshoptimizer's JavaScript decoder); both must give the same mesh, bit for bit.
+void check_against_gltf_transform(const std::string& path, const std::string& dir) {
+  const std::string plain = dir + "/" + stem_of(path) + ".plain.glb";
+  REQUIRE(wmtest::run(npm_tool("gltf-transform") + " copy " + q(path) + " " + q(plain)).status == 0);
+  REQUIRE(!uses_meshopt(plain));
+  const wm::Document a = read(path), b = read(plain);
+  CHECK(a.mesh.faces == b.mesh.faces);
+  CHECK(a.mesh.positions == b.mesh.positions);
+}
+
+}  // namespace
+
+TEST_CASE("EXT_meshopt_compression: gltfpack and gltf-transform outputs of a marked blob are read and detected") {
+  const std::string dir = wmtest::temp_dir();
+  wm::Document blob = wm::read_document_file(wmtest::source_dir() + "/data/blob.obj");
+  wmtest::write_bytes(dir + "/blob.glb", wm::write_mesh(blob.mesh, wm::Format::glb).bytes);
+  const std::string key = "meshopt key";
+  REQUIRE(wmtest::run(wmtest::tool("wm-embed") + " -q --key " + q(key) + " " + q(dir + "/blob.glb") + " -o " +
+                      q(dir + "/m.glb")).status == 0);
+  const std::string gp = npm_tool("gltfpack"), gt = npm_tool("gltf-transform"), in = q(dir + "/m.glb");
+  struct Case {
+    std::string name, command;
+    bool connectivity_kept;  // optimize simplifies: the copy is no longer semi-regular
+  };
+  const std::vector<Case> cases = {
+      {"gltfpack -c", gp + " -c -i " + in + " -o " + q(dir + "/gp-c.glb"), true},
+      {"gltfpack -cc", gp + " -cc -i " + in + " -o " + q(dir + "/gp-cc.glb"), true},
+      {"gltfpack -c -vpf", gp + " -c -vpf -i " + in + " -o " + q(dir + "/gp-c-vpf.glb"), true},  // EXPONENTIAL
+      {"gltf-transform meshopt", gt + " meshopt " + in + " " + q(dir + "/gt-meshopt.glb"), true},
+      {"gltf-transform optimize", gt + " optimize " + in + " " + q(dir + "/gt-optimize.glb"), false},
+  };
+  for (const Case& c : cases) {
+    INFO(c.name);
+    REQUIRE(wmtest::run(c.command).status == 0);
+    const std::string out = c.command.substr(c.command.rfind(' ') + 2, c.command.size() - c.command.rfind(' ') - 3);
+    REQUIRE(uses_meshopt(out));
+    wm::Document d = read(out);
+    CHECK(d.mesh.num_faces() > 0);
+    check_against_gltf_transform(out, dir);
+    const Verdict v = detect(out, key);
+    if (c.connectivity_kept) {
+      CHECK(v.status == 0);
+      MESSAGE(c.name << ": detected, z = " << v.z);
+      CHECK(detect(out, "another key").status == 1);
+    } else {
+      CHECK(v.status == 3);  // read fine, but simplified: not semi-regular, so no blind detection
+      CHECK(v.err.find("semi-regular") != std::string::npos);
+      MESSAGE(c.name << ": " << v.err);
+    }
+  }
+}
+
+TEST_CASE("EXT_meshopt_compression: a meshopt input is marked and written back compressed with its settings") {
+  const std::string dir = wmtest::temp_dir();
+  wm::Document blob = wm::read_document_file(wmtest::source_dir() + "/data/blob.obj");
+  wmtest::write_bytes(dir + "/blob.glb", wm::write_mesh(blob.mesh, wm::Format::glb).bytes);
+  const std::string gp = npm_tool("gltfpack"), gt = npm_tool("gltf-transform");
+  REQUIRE(wmtest::run(gt + " meshopt " + q(dir + "/blob.glb") + " " + q(dir + "/gt.glb")).status == 0);
+  REQUIRE(wmtest::run(gp + " -c -vpf -i " + q(dir + "/blob.glb") + " -o " + q(dir + "/gp.glb")).status == 0);
+  const std::string key = "meshopt write key";
+  std::vector<std::string> outputs;
+  for (const std::string name : {"gt", "gp"}) {
+    INFO(name);
+    const std::string in = dir + "/" + name + ".glb", out = dir + "/" + name + ".marked.glb";
+    REQUIRE(wmtest::run(wmtest::tool("wm-embed") + " -q --key " + q(key) + " " + q(in) + " -o " + q(out)).status == 0);
+    outputs.push_back(out);
+    // Still compressed, with the same mode, filter, stride and count per view; the views that
+    // do not hold positions keep their compressed bytes exactly.
+    REQUIRE(uses_meshopt(out));
+    const gl::Asset a = load(in), b = load(out);
+    REQUIRE(a.meshopt.size() == b.meshopt.size());
+    const wm::Document din = read(in);
+    const auto* before = &a;
+    (void)before;
+    std::set<std::size_t> position_views;
+    for (const Json& acc : gl::array_member(a.json, "accessors", in))
+      if (acc["type"] == "VEC3") position_views.insert(acc["bufferView"].get<std::size_t>());
+    auto ca = compressed_views(a), cb = compressed_views(b);
+    for (std::size_t i = 0; i < a.meshopt.size(); ++i) {
+      const gl::MeshoptView &x = a.meshopt[i], &y = b.meshopt[i];
+      CHECK(x.view == y.view);
+      CHECK(x.mode == y.mode);
+      CHECK(x.filter == y.filter);
+      CHECK(x.filter_bits == y.filter_bits);
+      CHECK(x.stride == y.stride);
+      CHECK(x.count == y.count);
+      if (position_views.count(x.view)) {
+        CHECK(ca[x.view] != cb[y.view]);
+        MESSAGE(name << ": positions " << ca[x.view].size() << " -> " << cb[y.view].size() << " compressed bytes");
+      } else {
+        CHECK(ca[x.view] == cb[y.view]);
+      }
+    }
+    CHECK(wmtest::read_bytes(out).size() < wmtest::read_bytes(in).size() * 11 / 10);
+    check_against_gltf_transform(out, dir);
+    const Verdict v = detect(out, key);
+    CHECK(v.status == 0);
+    MESSAGE(name << ": marked and written back compressed, z = " << v.z);
+    CHECK(detect(in, key).status == 1);
+  }
+  for (const auto& [file, v] : validate(outputs)) {
+    INFO(file);
+    CHECK(v.errors == 0);
+  }
+}

@@ -66,6 +66,14 @@ std::string parse_error_text(const std::string& what) {
   return s;
 }
 
+// A buffer that only EXT_meshopt_compression views use: `"fallback": true` in its extension.
+bool is_meshopt_fallback(const Json& buffer) {
+  const Json* ext = member(buffer, "extensions");
+  const Json* mo = ext ? member(*ext, "EXT_meshopt_compression") : nullptr;
+  const Json* fb = mo ? member(*mo, "fallback") : nullptr;
+  return fb && fb->is_boolean() && fb->get<bool>();
+}
+
 }  // namespace
 
 void append_u32(std::vector<std::uint8_t>& out, std::uint32_t v) {
@@ -370,6 +378,12 @@ Asset load_asset(const std::vector<std::uint8_t>& bytes, const std::string& name
     const Json& b = object_at(buffers, i, name, place);
     const std::uint64_t length = required_uint(b, "byteLength", name, place);
     Buffer buf;
+    if (is_meshopt_fallback(b)) {
+      buf.kind = BufferKind::fallback;  // rebuilt by decode_meshopt; a uri, if any, is not read
+      buf.uri = member(b, "uri") ? string_member(b, "uri", name, place) : std::string();
+      a.buffers.push_back(std::move(buf));
+      continue;
+    }
     if (member(b, "uri")) {
       buf.uri = string_member(b, "uri", name, place);
       if (is_data_uri(buf.uri)) {
@@ -389,10 +403,6 @@ Asset load_asset(const std::vector<std::uint8_t>& bytes, const std::string& name
       buf.kind = BufferKind::glb_bin;
       buf.bytes.assign(bytes.begin() + std::ptrdiff_t(bin_begin), bytes.begin() + std::ptrdiff_t(bin_begin + bin_size));
     } else {
-      const Json* ext = member(b, "extensions");
-      if (ext && member(*ext, "EXT_meshopt_compression"))
-        throw InputError(name, place, "is a fallback buffer of EXT_meshopt_compression, which wm does not decode "
-                                      "(decompress the file first, e.g. with gltf-transform copy)");
       throw InputError(name, place, a.glb ? "has no uri and is not the GLB binary chunk (the file has none)"
                                           : "has no uri");
     }
@@ -402,6 +412,8 @@ Asset load_asset(const std::vector<std::uint8_t>& bytes, const std::string& name
     buf.bytes.resize(std::size_t(length));
     a.buffers.push_back(std::move(buf));
   }
+
+  decode_meshopt(a);
 
   if (ctx.load_images) {
     const Json& images = array_member(a.json, "images", name);

@@ -177,15 +177,6 @@ std::pair<const std::uint8_t*, std::size_t> view_bytes(const Asset& a, std::size
   return {a.buffers[b].bytes.data() + off, std::size_t(len)};
 }
 
-void reject_unsupported(const Asset& a) {
-  for (const char* key : {"extensionsUsed", "extensionsRequired"}) {
-    const Json& list = gltf::array_member(a.json, key, a.name);
-    for (const Json& e : list)
-      if (e.is_string() && e.get<std::string>() == "EXT_meshopt_compression")
-        throw InputError(a.name, key, "EXT_meshopt_compression is not supported (decompress the file first)");
-  }
-}
-
 }  // namespace
 
 void read_gltf(Document& doc, const ReadOptions& options) {
@@ -199,7 +190,6 @@ void read_gltf(Document& doc, const ReadOptions& options) {
   ctx.load_images = true;
   Asset a = gltf::load_asset(doc.bytes, file, ctx);
   for (Resource& r : loaded) doc.resources.push_back(std::move(r));
-  reject_unsupported(a);
 
   const Json& accessors = gltf::array_member(a.json, "accessors", file);
   const Json& views = gltf::array_member(a.json, "bufferViews", file);
@@ -507,29 +497,54 @@ std::string short_number(double v) {
 
 void align4(std::vector<std::uint8_t>& v) { v.resize((v.size() + 3) & ~std::size_t(3), 0); }
 
-// Rebuilds buffer b from its bufferViews (in order of their old offsets), with `replaced`
-// substituting the bytes of some views; offsets are 4-byte aligned.
-void rebuild_buffer(Asset& a, Json& json, std::size_t b, const std::map<std::size_t, std::vector<std::uint8_t>>& replaced) {
+// A byte range of a buffer that the writer may replace: the data of bufferView `view`, or
+// (compressed) the range its EXT_meshopt_compression extension points to.
+struct RangeKey {
+  std::size_t view = 0;
+  bool compressed = false;
+  bool operator<(const RangeKey& o) const { return view != o.view ? view < o.view : compressed < o.compressed; }
+};
+using Replaced = std::map<std::size_t, std::map<RangeKey, std::vector<std::uint8_t>>>;  // buffer -> range -> bytes
+
+Json* meshopt_json(Json& bv) {
+  if (!bv.is_object() || !bv.contains("extensions") || !bv["extensions"].is_object()) return nullptr;
+  Json& ext = bv["extensions"];
+  return ext.contains("EXT_meshopt_compression") && ext["EXT_meshopt_compression"].is_object()
+             ? &ext["EXT_meshopt_compression"]
+             : nullptr;
+}
+
+// Rebuilds buffer b from the ranges that point into it (bufferViews and compressed ranges, in
+// order of their old offsets), with `replaced` substituting some; offsets are 4-byte aligned.
+void rebuild_buffer(Asset& a, Json& json, std::size_t b, const std::map<RangeKey, std::vector<std::uint8_t>>& replaced) {
   Json& views = json["bufferViews"];
-  std::vector<std::pair<std::uint64_t, std::size_t>> order;
-  for (std::size_t v = 0; v < views.size(); ++v)
+  struct Range {
+    std::uint64_t offset;
+    RangeKey key;
+    Json* obj;
+  };
+  std::vector<Range> order;
+  for (std::size_t v = 0; v < views.size(); ++v) {
     if (gltf::uint_member(views[v], "buffer", 0, a.name, "") == b)
-      order.emplace_back(gltf::uint_member(views[v], "byteOffset", 0, a.name, ""), v);
-  std::sort(order.begin(), order.end());
+      order.push_back({gltf::uint_member(views[v], "byteOffset", 0, a.name, ""), {v, false}, &views[v]});
+    if (Json* mo = meshopt_json(views[v]); mo && gltf::uint_member(*mo, "buffer", 0, a.name, "") == b)
+      order.push_back({gltf::uint_member(*mo, "byteOffset", 0, a.name, ""), {v, true}, mo});
+  }
+  std::stable_sort(order.begin(), order.end(), [](const Range& x, const Range& y) { return x.offset < y.offset; });
   const std::vector<std::uint8_t>& old = a.buffers[b].bytes;
   std::vector<std::uint8_t> fresh;
   fresh.reserve(old.size() + 64);
-  for (const auto& [off, v] : order) {
+  for (const Range& r : order) {
     align4(fresh);
-    const std::uint64_t len = gltf::uint_member(views[v], "byteLength", 0, a.name, "");
+    const std::uint64_t len = gltf::uint_member(*r.obj, "byteLength", 0, a.name, "");
     const std::size_t at = fresh.size();
-    auto r = replaced.find(v);
-    if (r != replaced.end())
-      fresh.insert(fresh.end(), r->second.begin(), r->second.end());
+    auto it = replaced.find(r.key);
+    if (it != replaced.end())
+      fresh.insert(fresh.end(), it->second.begin(), it->second.end());
     else
-      fresh.insert(fresh.end(), old.begin() + std::ptrdiff_t(off), old.begin() + std::ptrdiff_t(off + len));
-    gltf::set_uint(views[v], "byteOffset", at, 0);
-    views[v]["byteLength"] = fresh.size() - at;
+      fresh.insert(fresh.end(), old.begin() + std::ptrdiff_t(r.offset), old.begin() + std::ptrdiff_t(r.offset + len));
+    gltf::set_uint(*r.obj, "byteOffset", at, 0);
+    (*r.obj)["byteLength"] = fresh.size() - at;
   }
   a.buffers[b].bytes = std::move(fresh);
   json["buffers"][b]["byteLength"] = a.buffers[b].bytes.size();
@@ -544,194 +559,267 @@ std::string unique_uri(const std::string& wanted, const std::set<std::string>& t
   }
 }
 
-}  // namespace
+// The new positions of one accessor as raw component values (count × 3), range checked.
+std::vector<double> raw_positions(const Document& doc, const PositionSource& s, const std::vector<double>& positions) {
+  std::vector<double> raw(3 * s.count);
+  for (std::size_t e = 0; e < s.count; ++e)
+    for (std::size_t k = 0; k < 3; ++k) {
+      const double p = positions[3 * std::size_t(doc.welded_of_source[s.first + e]) + k];
+      if (!encode_component(p, s.component_type, s.normalized, raw[3 * e + k]))
+        throw OutputError(doc.name, gltf::place_of("accessor", s.accessor),
+                          "the new position of element " + std::to_string(e) + " cannot be stored as " +
+                              s.storage.kind + " (out of range or not finite)");
+    }
+  return raw;
+}
 
-Output write_gltf(const Document& doc, const std::vector<double>& positions, const WriteOptions& options) {
-  const std::string& file = doc.name;
-  const auto* layout = dynamic_cast<const GltfLayout*>(doc.layout.get());
-  if (!layout) throw Error(file, "", "internal: not a glTF document");
-  gltf::LoadContext ctx;
-  ctx.resources = &doc.resources;
-  Asset a = gltf::load_asset(doc.bytes, file, ctx);
-  Json& json = a.json;
-  Output out;
+// A Draco POSITION accessor: the payload re-encoded (in place if its size is unchanged).
+void patch_draco(Asset& a, const PositionSource& s, const std::vector<double>& raw, Replaced& replaced) {
+  const std::string& file = a.name;
+  const std::string vplace = gltf::place_of("bufferView", std::size_t(s.draco_view));
+  if (s.component_type == gltf::kFloat && s.draco_data_type != 9)
+    throw OutputError(file, vplace, "float positions over integer Draco data are not supported");
+  auto [data, size] = view_bytes(a, std::size_t(s.draco_view), file);
+  std::vector<double> decoded;
+  std::vector<std::uint8_t> bytes = gltf::encode_draco(data, size, s.draco_id, raw, decoded, file, vplace);
+  set_min_max(a.json["accessors"][s.accessor], decoded, s.component_type);
+  const Json& bv = a.json["bufferViews"][std::size_t(s.draco_view)];
+  const std::size_t b = std::size_t(gltf::uint_member(bv, "buffer", 0, file, vplace));
+  if (bytes.size() == size)
+    std::memcpy(const_cast<std::uint8_t*>(data), bytes.data(), size);  // data points into a.buffers
+  else
+    replaced[b][RangeKey{std::size_t(s.draco_view), false}] = std::move(bytes);
+}
 
-  // Source vertex s moves to P(s).
-  auto P = [&](std::size_t s, std::size_t k) { return positions[3 * std::size_t(doc.welded_of_source[s]) + k]; };
-  auto bad_position = [&](const PositionSource& s, std::size_t e) {
-    return OutputError(file, gltf::place_of("accessor", s.accessor),
-                       "the new position of element " + std::to_string(e) + " cannot be stored as " +
-                           s.storage.kind + " (out of range or not finite)");
-  };
-
-  std::map<std::size_t, std::map<std::size_t, std::vector<std::uint8_t>>> replaced;  // buffer -> view -> bytes
-  for (const PositionSource& s : layout->sources) {
-    Json& acc = json["accessors"][s.accessor];
-    std::vector<double> raw(3 * s.count);
+// A plain or sparse POSITION accessor: the new values where the old ones were.
+void patch_plain(Asset& a, const PositionSource& s, const std::vector<double>& raw) {
+  gltf::AccessorInfo info = gltf::resolve_accessor(a, s.accessor);
+  std::vector<std::uint32_t> sparse = gltf::sparse_indices(a, info);
+  std::vector<char> substituted(s.count, 0);
+  for (std::uint32_t e : sparse) substituted[e] = 1;
+  const std::size_t cs = gltf::component_size(s.component_type), es = info.element_size();
+  if (info.has_view()) {
+    std::uint8_t* base = a.buffers[std::size_t(info.buffer)].bytes.data() + info.offset;
     for (std::size_t e = 0; e < s.count; ++e)
-      for (std::size_t k = 0; k < 3; ++k)
-        if (!encode_component(P(s.first + e, k), s.component_type, s.normalized, raw[3 * e + k]))
-          throw bad_position(s, e);
-
-    if (s.draco_view >= 0) {
-      const std::string vplace = gltf::place_of("bufferView", std::size_t(s.draco_view));
-      if (s.component_type == gltf::kFloat && s.draco_data_type != 9)
-        throw OutputError(file, vplace, "float positions over integer Draco data are not supported");
-      auto [data, size] = view_bytes(a, std::size_t(s.draco_view), file);
-      std::vector<double> decoded;
-      std::vector<std::uint8_t> bytes = gltf::encode_draco(data, size, s.draco_id, raw, decoded, file, vplace);
-      set_min_max(acc, decoded, s.component_type);
-      const Json& bv = json["bufferViews"][std::size_t(s.draco_view)];
-      const std::size_t b = std::size_t(gltf::uint_member(bv, "buffer", 0, file, vplace));
-      if (bytes.size() == size) {
-        std::memcpy(const_cast<std::uint8_t*>(data), bytes.data(), size);  // data points into a.buffers
-      } else {
-        replaced[b][std::size_t(s.draco_view)] = std::move(bytes);
-      }
-      continue;
-    }
-
-    gltf::AccessorInfo info = gltf::resolve_accessor(a, s.accessor);
-    std::vector<std::uint32_t> sparse = gltf::sparse_indices(a, info);
-    std::vector<char> substituted(s.count, 0);
-    for (std::uint32_t e : sparse) substituted[e] = 1;
-    const std::size_t cs = gltf::component_size(s.component_type), es = info.element_size();
-    if (info.has_view()) {
-      std::uint8_t* base = a.buffers[std::size_t(info.buffer)].bytes.data() + info.offset;
-      for (std::size_t e = 0; e < s.count; ++e)
-        if (!substituted[e])
-          for (std::size_t k = 0; k < 3; ++k) store_component(base + e * info.stride + k * cs, s.component_type, raw[3 * e + k]);
-    } else {
-      for (std::size_t e = 0; e < s.count; ++e)
-        if (!substituted[e] && (raw[3 * e] != 0 || raw[3 * e + 1] != 0 || raw[3 * e + 2] != 0))
-          throw OutputError(file, gltf::place_of("accessor", s.accessor),
-                            "element " + std::to_string(e) +
-                                " is an implicit zero of a sparse accessor without bufferView; it cannot move");
-    }
-    if (!sparse.empty()) {
-      std::uint8_t* vals = a.buffers[std::size_t(info.sparse_value_buffer)].bytes.data() + info.sparse_value_offset;
-      for (std::size_t j = 0; j < sparse.size(); ++j)
-        for (std::size_t k = 0; k < 3; ++k)
-          store_component(vals + j * es + k * cs, s.component_type, raw[3 * std::size_t(sparse[j]) + k]);
-    }
-    set_min_max(acc, raw, s.component_type);
+      if (!substituted[e])
+        for (std::size_t k = 0; k < 3; ++k) store_component(base + e * info.stride + k * cs, s.component_type, raw[3 * e + k]);
+  } else {
+    for (std::size_t e = 0; e < s.count; ++e)
+      if (!substituted[e] && (raw[3 * e] != 0 || raw[3 * e + 1] != 0 || raw[3 * e + 2] != 0))
+        throw OutputError(a.name, gltf::place_of("accessor", s.accessor),
+                          "element " + std::to_string(e) +
+                              " is an implicit zero of a sparse accessor without bufferView; it cannot move");
   }
-  for (const auto& [b, views] : replaced) rebuild_buffer(a, json, b, views);
+  if (!sparse.empty()) {
+    std::uint8_t* vals = a.buffers[std::size_t(info.sparse_value_buffer)].bytes.data() + info.sparse_value_offset;
+    for (std::size_t j = 0; j < sparse.size(); ++j)
+      for (std::size_t k = 0; k < 3; ++k)
+        store_component(vals + j * es + k * cs, s.component_type, raw[3 * std::size_t(sparse[j]) + k]);
+  }
+  set_min_max(a.json["accessors"][s.accessor], raw, s.component_type);
+}
 
-  // A warning when the storage is too coarse for the change asked for.
+// The decoded bytes of every compressed view, before the positions change.
+std::vector<std::vector<std::uint8_t>> meshopt_snapshot(const Asset& a) {
+  std::vector<std::vector<std::uint8_t>> out;
+  for (const gltf::MeshoptView& m : a.meshopt) {
+    const std::uint8_t* p = a.buffers[m.target].bytes.data() + m.target_offset;
+    out.emplace_back(p, p + m.size());
+  }
+  return out;
+}
+
+// Every compressed view whose decoded bytes changed is compressed again with its own settings;
+// the others keep their compressed bytes exactly.
+void reencode_meshopt(Asset& a, const std::vector<std::vector<std::uint8_t>>& before, Replaced& replaced) {
+  for (std::size_t i = 0; i < a.meshopt.size(); ++i) {
+    const gltf::MeshoptView& m = a.meshopt[i];
+    const std::uint8_t* now = a.buffers[m.target].bytes.data() + m.target_offset;
+    if (m.size() == 0 || std::memcmp(now, before[i].data(), m.size()) == 0) continue;
+    std::vector<std::uint8_t> bytes = gltf::encode_meshopt(m, now, a.name);
+    if (bytes.size() == m.source_length)
+      std::memcpy(a.buffers[m.source].bytes.data() + m.source_offset, bytes.data(), bytes.size());
+    else
+      replaced[m.source][RangeKey{m.view, true}] = std::move(bytes);
+  }
+}
+
+// A warning when the storage is too coarse for the change asked for.
+void warn_if_coarse(const Document& doc, const GltfLayout& layout, const std::vector<double>& positions, Output& out) {
   double change = 0;
   for (std::size_t i = 0; i < positions.size(); ++i)
     change = std::max(change, std::fabs(positions[i] - doc.mesh.positions[i]));
   if (change > 0)
-    for (const PositionSource& s : layout->sources)
+    for (const PositionSource& s : layout.sources)
       if (s.storage.step > change / 4) {
-        out.warnings.push_back(file + ":accessor " + std::to_string(s.accessor) + ": positions are stored as " +
+        out.warnings.push_back(doc.name + ":accessor " + std::to_string(s.accessor) + ": positions are stored as " +
                                s.storage.kind + " with a step of " + short_number(s.storage.step) +
                                ", coarser than a quarter of the largest position change (" + short_number(change) +
                                "); part of the change is lost");
         break;
       }
+}
 
-  const Format target = options.format == Format::unknown ? doc.format : options.format;
-  if (!json.contains("buffers")) json["buffers"] = Json::array();  // removed again below if it stays empty
+// .glb: every buffer that has data merged into the binary chunk (a fallback buffer stays a
+// buffer without data, renumbered after it); bufferViews and compressed ranges re-pointed.
+std::vector<std::uint8_t> merge_buffers(Asset& a, Json& json) {
+  const std::string& file = a.name;
   Json& buffers_json = json["buffers"];
-  if (target == Format::glb) {
-    // One binary chunk: every buffer, then every image that has a URI.
-    std::vector<std::uint8_t> bin;
-    const bool only_bin = a.buffers.size() == 1 && a.buffers[0].kind == gltf::BufferKind::glb_bin;
-    if (only_bin) {
-      bin = std::move(a.buffers[0].bytes);
-    } else if (!a.buffers.empty()) {
-      std::vector<std::size_t> base(a.buffers.size());
-      for (std::size_t b = 0; b < a.buffers.size(); ++b) {
-        align4(bin);
-        base[b] = bin.size();
-        bin.insert(bin.end(), a.buffers[b].bytes.begin(), a.buffers[b].bytes.end());
-      }
-      if (json.contains("bufferViews"))
-        for (Json& bv : json["bufferViews"]) {
-          const std::size_t b = std::size_t(gltf::uint_member(bv, "buffer", 0, file, ""));
-          gltf::set_uint(bv, "byteOffset", gltf::uint_member(bv, "byteOffset", 0, file, "") + base[b], 0);
-          bv["buffer"] = 0;
-        }
-      Json first = buffers_json[0];
-      first.erase("uri");
-      buffers_json = Json::array({first});
-    }
-    if (json.contains("images")) {
-      std::size_t i = 0;
-      std::map<std::string, std::pair<std::size_t, std::string>> view_of_uri;  // a file used twice is embedded once
-      for (Json& img : json["images"]) {
-        const std::string place = gltf::place_of("image", i++);
-        if (!img.contains("uri") || !img["uri"].is_string()) continue;
-        const std::string uri = img["uri"].get<std::string>();
-        if (auto seen = view_of_uri.find(uri); seen != view_of_uri.end()) {
-          img.erase("uri");
-          img["bufferView"] = seen->second.first;
-          if (!img.contains("mimeType")) img["mimeType"] = seen->second.second;
-          continue;
-        }
-        std::vector<std::uint8_t> data;
-        std::string prefix, mime;
-        if (gltf::is_data_uri(uri)) {
-          if (!gltf::decode_data_uri(uri, data, &prefix)) {
-            out.warnings.push_back(file + ":" + place + ": data URI is not base64; kept as is");
-            continue;
-          }
-          mime = prefix.substr(5, prefix.size() - 5 - 8);  // between "data:" and ";base64,"
-        } else {
-          std::string why;
-          if (!gltf::fetch(ctx, gltf::percent_decode(uri), data, why)) {
-            out.warnings.push_back(file + ":" + place + ": image '" + uri + "' is not available (" + why +
-                                   "); the .glb refers to it by URI");
-            continue;
-          }
-        }
-        if (img.contains("mimeType") && img["mimeType"].is_string()) mime = img["mimeType"].get<std::string>();
-        if (mime.rfind("image/", 0) != 0) {  // none, or a data URI's application/octet-stream
-          const char* g = gltf::guess_mime(data);
-          if (!g) {
-            out.warnings.push_back(file + ":" + place + ": unknown image type; the .glb refers to it by URI");
-            continue;
-          }
-          mime = g;
-        }
-        align4(bin);
-        Json bv = Json::object();
-        bv["buffer"] = 0;
-        bv["byteOffset"] = bin.size();
-        bv["byteLength"] = data.size();
-        bin.insert(bin.end(), data.begin(), data.end());
-        if (!json.contains("bufferViews")) json["bufferViews"] = Json::array();
-        json["bufferViews"].push_back(bv);
-        img.erase("uri");
-        img["bufferView"] = json["bufferViews"].size() - 1;
-        view_of_uri[uri] = {json["bufferViews"].size() - 1, mime};
-        img["mimeType"] = mime;
-      }
-    }
-    if (!bin.empty() || !buffers_json.empty()) {
-      if (buffers_json.empty()) buffers_json = Json::array({Json::object()});
-      const std::uint64_t old = gltf::uint_member(buffers_json[0], "byteLength", 0, file, "");
-      if (old != bin.size()) buffers_json[0]["byteLength"] = bin.size();
-      out.bytes = make_glb(dump_json(json, a.indent, a.indent_char), &bin);
-    } else {
-      json.erase("buffers");
-      out.bytes = make_glb(dump_json(json, a.indent, a.indent_char), nullptr);
-    }
-    return out;
+  std::vector<std::size_t> with_data, fallback;
+  for (std::size_t b = 0; b < a.buffers.size(); ++b)
+    (a.buffers[b].kind == gltf::BufferKind::fallback ? fallback : with_data).push_back(b);
+  if (with_data.size() == 1 && with_data[0] == 0 && a.buffers[0].kind == gltf::BufferKind::glb_bin)
+    return std::move(a.buffers[0].bytes);
+  if (with_data.empty()) return {};
+  std::vector<std::uint8_t> bin;
+  std::vector<std::size_t> base(a.buffers.size(), 0), index(a.buffers.size(), 0);
+  for (std::size_t b : with_data) {
+    align4(bin);
+    base[b] = bin.size();
+    bin.insert(bin.end(), a.buffers[b].bytes.begin(), a.buffers[b].bytes.end());
   }
+  Json fresh = Json::array();
+  Json first = buffers_json[with_data[0]];
+  first.erase("uri");
+  fresh.push_back(first);
+  for (std::size_t b : fallback) {
+    index[b] = fresh.size();
+    fresh.push_back(buffers_json[b]);
+  }
+  auto repoint = [&](Json& obj) {
+    const std::size_t b = std::size_t(gltf::uint_member(obj, "buffer", 0, file, ""));
+    if (b >= a.buffers.size()) return;
+    if (a.buffers[b].kind != gltf::BufferKind::fallback)
+      gltf::set_uint(obj, "byteOffset", gltf::uint_member(obj, "byteOffset", 0, file, "") + base[b], 0);
+    obj["buffer"] = index[b];
+  };
+  if (json.contains("bufferViews"))
+    for (Json& bv : json["bufferViews"]) {
+      repoint(bv);
+      if (Json* mo = meshopt_json(bv)) repoint(*mo);
+    }
+  buffers_json = fresh;
+  return bin;
+}
 
-  // .gltf: buffers and images beside it.
+// .glb: every image that has a URI or a data URI embedded as a new bufferView of the chunk.
+void embed_images(Json& json, const gltf::LoadContext& ctx, const std::string& file, std::vector<std::uint8_t>& bin,
+                  Output& out) {
+  if (!json.contains("images")) return;
+  std::size_t i = 0;
+  std::map<std::string, std::pair<std::size_t, std::string>> view_of_uri;  // a file used twice is embedded once
+  for (Json& img : json["images"]) {
+    const std::string place = gltf::place_of("image", i++);
+    if (!img.contains("uri") || !img["uri"].is_string()) continue;
+    const std::string uri = img["uri"].get<std::string>();
+    if (auto seen = view_of_uri.find(uri); seen != view_of_uri.end()) {
+      img.erase("uri");
+      img["bufferView"] = seen->second.first;
+      if (!img.contains("mimeType")) img["mimeType"] = seen->second.second;
+      continue;
+    }
+    std::vector<std::uint8_t> data;
+    std::string prefix, mime;
+    if (gltf::is_data_uri(uri)) {
+      if (!gltf::decode_data_uri(uri, data, &prefix)) {
+        out.warnings.push_back(file + ":" + place + ": data URI is not base64; kept as is");
+        continue;
+      }
+      mime = prefix.substr(5, prefix.size() - 5 - 8);  // between "data:" and ";base64,"
+    } else {
+      std::string why;
+      if (!gltf::fetch(ctx, gltf::percent_decode(uri), data, why)) {
+        out.warnings.push_back(file + ":" + place + ": image '" + uri + "' is not available (" + why +
+                               "); the .glb refers to it by URI");
+        continue;
+      }
+    }
+    if (img.contains("mimeType") && img["mimeType"].is_string()) mime = img["mimeType"].get<std::string>();
+    if (mime.rfind("image/", 0) != 0) {  // none, or a data URI's application/octet-stream
+      const char* g = gltf::guess_mime(data);
+      if (!g) {
+        out.warnings.push_back(file + ":" + place + ": unknown image type; the .glb refers to it by URI");
+        continue;
+      }
+      mime = g;
+    }
+    align4(bin);
+    Json bv = Json::object();
+    bv["buffer"] = 0;
+    bv["byteOffset"] = bin.size();
+    bv["byteLength"] = data.size();
+    bin.insert(bin.end(), data.begin(), data.end());
+    if (!json.contains("bufferViews")) json["bufferViews"] = Json::array();
+    json["bufferViews"].push_back(bv);
+    img.erase("uri");
+    img["bufferView"] = json["bufferViews"].size() - 1;
+    view_of_uri[uri] = {json["bufferViews"].size() - 1, mime};
+    img["mimeType"] = mime;
+  }
+}
+
+// .gltf: every external image written beside the output under its own URI (unchanged bytes);
+// one outside the folder stays a reference, with a warning.
+void write_image_sidecars(const Json& json, const gltf::LoadContext& ctx, const std::string& file, Output& out) {
+  if (!json.contains("images")) return;
+  std::size_t i = 0;
+  std::set<std::string> written;
+  for (const Json& img : json["images"]) {
+    const std::string place = gltf::place_of("image", i++);
+    if (!img.contains("uri") || !img["uri"].is_string()) continue;
+    const std::string uri = img["uri"].get<std::string>();
+    if (gltf::is_data_uri(uri)) continue;
+    const std::string path = gltf::percent_decode(uri);
+    if (written.count(path)) continue;
+    std::vector<std::uint8_t> data;
+    std::string why;
+    if (!gltf::is_inside_path(path) || !gltf::fetch(ctx, path, data, why)) {
+      out.warnings.push_back(file + ":" + place + ": image '" + uri + "' is not written beside the .gltf");
+      continue;
+    }
+    written.insert(path);
+    out.sidecars.push_back(Resource{path, std::move(data)});
+  }
+}
+
+void assemble_glb(Asset& a, const gltf::LoadContext& ctx, Output& out) {
+  Json& json = a.json;
+  bool has_data = false;
+  for (const gltf::Buffer& b : a.buffers) has_data |= b.kind != gltf::BufferKind::fallback;
+  std::vector<std::uint8_t> bin = merge_buffers(a, json);  // buffer 0 is the chunk when has_data
+  if (has_data || a.buffers.empty())
+    embed_images(json, ctx, a.name, bin, out);
+  else if (json.contains("images"))
+    out.warnings.push_back(a.name + ": the file has no buffer with data (only meshopt fallback buffers); its images "
+                                    "stay referenced by URI");
+  Json& buffers_json = json["buffers"];
+  if (!bin.empty() || has_data) {
+    if (buffers_json.empty()) buffers_json = Json::array({Json::object()});
+    const std::uint64_t old = gltf::uint_member(buffers_json[0], "byteLength", 0, a.name, "");
+    if (old != bin.size()) buffers_json[0]["byteLength"] = bin.size();
+    out.bytes = make_glb(dump_json(json, a.indent, a.indent_char), &bin);
+  } else {
+    if (buffers_json.empty()) json.erase("buffers");
+    out.bytes = make_glb(dump_json(json, a.indent, a.indent_char), nullptr);
+  }
+}
+
+// .gltf: buffers as sidecars (renamed after the output: their bytes changed) or data URIs; a
+// fallback buffer stays as it is; images written beside the output under their own URI.
+void assemble_gltf(Asset& a, const gltf::LoadContext& ctx, const WriteOptions& options, Output& out) {
+  const std::string& file = a.name;
+  Json& json = a.json;
+  Json& buffers_json = json["buffers"];
   std::set<std::string> taken;
   for (const auto& b : a.buffers)
-    if (b.kind == gltf::BufferKind::external) taken.insert(b.path);
+    if (b.kind == gltf::BufferKind::external || b.kind == gltf::BufferKind::fallback) taken.insert(gltf::percent_decode(b.uri));
   if (json.contains("images"))
     for (const Json& img : json["images"])
       if (img.contains("uri") && img["uri"].is_string()) taken.insert(gltf::percent_decode(img["uri"].get<std::string>()));
+  std::size_t with_data = 0;
+  for (const auto& b : a.buffers) with_data += b.kind != gltf::BufferKind::fallback;
   for (std::size_t b = 0; b < a.buffers.size(); ++b) {
     gltf::Buffer& buf = a.buffers[b];
-    const std::string place = gltf::place_of("buffer", b);
     switch (buf.kind) {
       case gltf::BufferKind::glb_bin: {
         const std::string name = unique_uri(options.output_stem + ".bin", taken);
@@ -750,38 +838,54 @@ Output write_gltf(const Document& doc, const std::vector<double>& positions, con
       case gltf::BufferKind::external: {
         // A changed buffer never goes back under the input's name: written beside the input,
         // that would replace the input's own .bin. It is named after the output instead.
-        const std::string wanted = options.output_stem + (a.buffers.size() > 1 ? "_" + std::to_string(b) : "") + ".bin";
+        const std::string wanted = options.output_stem + (with_data > 1 ? "_" + std::to_string(b) : "") + ".bin";
         const std::string name = unique_uri(wanted, taken);
         taken.insert(name);
         buffers_json[b]["uri"] = gltf::percent_encode(name);
         out.sidecars.push_back(Resource{name, std::move(buf.bytes)});
         break;
       }
+      case gltf::BufferKind::fallback: break;  // no data: the JSON says all there is
     }
   }
-  if (json.contains("images")) {
-    std::size_t i = 0;
-    std::set<std::string> written;
-    for (const Json& img : json["images"]) {
-      const std::string place = gltf::place_of("image", i++);
-      if (!img.contains("uri") || !img["uri"].is_string()) continue;
-      const std::string uri = img["uri"].get<std::string>();
-      if (gltf::is_data_uri(uri)) continue;
-      const std::string path = gltf::percent_decode(uri);
-      if (written.count(path)) continue;
-      std::vector<std::uint8_t> data;
-      std::string why;
-      if (!gltf::is_inside_path(path) || !gltf::fetch(ctx, path, data, why)) {
-        out.warnings.push_back(file + ":" + place + ": image '" + uri + "' is not written beside the .gltf");
-        continue;
-      }
-      written.insert(path);
-      out.sidecars.push_back(Resource{path, std::move(data)});
-    }
-  }
+  write_image_sidecars(json, ctx, file, out);
   if (buffers_json.empty()) json.erase("buffers");
   std::string text = dump_json(json, a.indent, a.indent_char);
   out.bytes.assign(text.begin(), text.end());
+}
+
+}  // namespace
+
+Output write_gltf(const Document& doc, const std::vector<double>& positions, const WriteOptions& options) {
+  const auto* layout = dynamic_cast<const GltfLayout*>(doc.layout.get());
+  if (!layout) throw Error(doc.name, "", "internal: not a glTF document");
+  // 1. The input again, with every compressed view decoded.
+  gltf::LoadContext ctx;
+  ctx.resources = &doc.resources;
+  Asset a = gltf::load_asset(doc.bytes, doc.name, ctx);
+  const std::vector<std::vector<std::uint8_t>> decoded_before = meshopt_snapshot(a);
+  // 2. The new positions where the old ones were: Draco payloads, plain and sparse accessors.
+  Replaced replaced;
+  for (const PositionSource& s : layout->sources) {
+    const std::vector<double> raw = raw_positions(doc, s, positions);
+    if (s.draco_view >= 0)
+      patch_draco(a, s, raw, replaced);
+    else
+      patch_plain(a, s, raw);
+  }
+  // 3. Compressed views that changed, compressed again; buffers whose ranges changed size rebuilt.
+  reencode_meshopt(a, decoded_before, replaced);
+  for (const auto& [b, ranges] : replaced) rebuild_buffer(a, a.json, b, ranges);
+  // 4. A warning if the storage is coarser than the change.
+  Output out;
+  warn_if_coarse(doc, *layout, positions, out);
+  // 5. The container of the target format.
+  if (!a.json.contains("buffers")) a.json["buffers"] = Json::array();  // removed again if it stays empty
+  const Format target = options.format == Format::unknown ? doc.format : options.format;
+  if (target == Format::glb)
+    assemble_glb(a, ctx, out);
+  else
+    assemble_gltf(a, ctx, options, out);
   return out;
 }
 

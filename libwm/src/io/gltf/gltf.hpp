@@ -29,7 +29,10 @@ enum : int {
 };
 std::size_t component_size(int component_type);  // 0 for an unknown code
 
-enum class BufferKind { glb_bin, data_uri, external };
+// fallback: a buffer marked `"extensions": {"EXT_meshopt_compression": {"fallback": true}}`, which
+// the file need not carry (only meshopt-compressed bufferViews point into it): its bytes are
+// rebuilt by decoding those views, and it is never written out.
+enum class BufferKind { glb_bin, data_uri, external, fallback };
 
 struct Buffer {
   BufferKind kind = BufferKind::external;
@@ -39,6 +42,23 @@ struct Buffer {
   std::vector<std::uint8_t> bytes;  // exactly byteLength bytes
 };
 
+// One bufferView compressed with EXT_meshopt_compression: its compressed bytes are
+// [source_offset, source_offset + source_length) of buffer `source`; they decode to count ×
+// stride bytes, which load_asset puts where the bufferView itself points (buffer `target`).
+enum class MeshoptMode { attributes, triangles, indices };
+enum class MeshoptFilter { none, octahedral, quaternion, exponential };
+struct MeshoptView {
+  std::size_t view = 0;
+  std::size_t source = 0, source_offset = 0, source_length = 0;
+  std::size_t target = 0, target_offset = 0;
+  std::size_t count = 0, stride = 0;
+  MeshoptMode mode = MeshoptMode::attributes;
+  MeshoptFilter filter = MeshoptFilter::none;
+  int filter_bits = 0;              // the filter's precision as found in the data (0: no filter)
+  bool shared_exponent = true;      // EXPONENTIAL: one exponent per element (else per component)
+  std::size_t size() const { return count * stride; }
+};
+
 struct Asset {
   std::string name;                 // for messages
   bool glb = false;
@@ -46,6 +66,7 @@ struct Asset {
   char indent_char = ' ';
   Json json;
   std::vector<Buffer> buffers;
+  std::vector<MeshoptView> meshopt;  // in bufferView order; their data already decoded
 };
 
 // Where a .gltf's external files come from: `resources` first (a document restored from a
@@ -129,6 +150,19 @@ std::vector<double> read_accessor(const Asset& asset, const AccessorInfo& info);
 double load_component(const std::uint8_t* p, int component_type);
 // Dequantizes a raw component value of a normalized integer accessor (glTF 2.0 §3.11).
 double normalize_component(double raw, int component_type);
+
+// ---- EXT_meshopt_compression (io/gltf/meshopt.cpp) -------------------------------------------
+
+// Finds every bufferView with EXT_meshopt_compression, checks it (modes ATTRIBUTES, TRIANGLES,
+// INDICES; filters NONE, OCTAHEDRAL, QUATERNION, EXPONENTIAL; strides and counts; the decoded size
+// against what the compressed size can hold, before any allocation), sizes the fallback buffers,
+// decodes each view with the meshoptimizer library into its target bytes and records it in
+// a.meshopt. Throws InputError naming the bufferView.
+void decode_meshopt(Asset& a);
+
+// The compressed bytes of `view` for the decoded bytes `data` (view.size() bytes), encoded with
+// the view's own mode, filter (and its precision) and stride. Throws OutputError.
+std::vector<std::uint8_t> encode_meshopt(const MeshoptView& view, const std::uint8_t* data, const std::string& file);
 
 // ---- Draco (io/gltf/draco.cpp) -------------------------------------------------------------
 

@@ -132,6 +132,7 @@ if(WM_BUILD_TESTS)
   wm_add_test(test_mesh)
   wm_add_test(test_io_formats)
   wm_add_test(test_io_gltf)
+  target_link_libraries(test_io_gltf PRIVATE meshoptimizer::meshoptimizer)  # builds meshopt test data
   wm_add_test(test_wmc)
   wm_add_test(test_normalize)
   wm_add_test(test_watermark)

@@ -8,13 +8,22 @@
 // have their own cases.
 #include <doctest/doctest.h>
 
+#include <meshoptimizer.h>
+
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <map>
 #include <set>
 #include <sstream>
 #include <unordered_map>
+
+#include <sys/resource.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "io/formats.hpp"
 #include "io/gltf/gltf.hpp"
@@ -344,6 +353,11 @@ Json square_json() {
   j["bufferViews"] = Json::array({{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 48}},
                                   {{"buffer", 0}, {"byteOffset", 48}, {"byteLength", 12}}});
   return j;
+}
+
+std::string make_gltf_text(Json j) {
+  const std::vector<std::uint8_t> b = make_gltf(std::move(j), square_bin());
+  return std::string(b.begin(), b.end());
 }
 
 wm::Document read_bytes_doc(const std::vector<std::uint8_t>& bytes, const std::string& name = "test.gltf") {
@@ -1118,4 +1132,301 @@ TEST_CASE("EXT_meshopt_compression: a meshopt input is marked and written back c
     INFO(file);
     CHECK(v.errors == 0);
   }
+}
+
+// ================================================================================================
+// Hostile input (docs/gltf.md "Hostile input")
+// ================================================================================================
+
+namespace {
+
+// Runs f() in a child process; returns its peak resident memory in MiB and whether f threw
+// wm::InputError (exit 3), returned (0) or died otherwise.
+struct ChildResult {
+  int status = -1;
+  double peak_mib = 0;
+};
+template <class F>
+ChildResult in_child(F&& f) {
+  std::fflush(nullptr);
+  const pid_t pid = fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    int code = 0;
+    try {
+      f();
+    } catch (const wm::InputError&) {
+      code = 3;
+    } catch (...) {
+      code = 5;
+    }
+    _exit(code);
+  }
+  int status = 0;
+  struct rusage ru;
+  REQUIRE(wait4(pid, &status, 0, &ru) == pid);
+  ChildResult r;
+  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  r.peak_mib = double(ru.ru_maxrss) / 1024.0;
+  return r;
+}
+
+// The message of the InputError that reading `path` throws ("" if none).
+std::string read_error(const std::string& path, const std::string& root = "") {
+  try {
+    wm::ReadOptions o;
+    o.base_dir = dir_of(path);
+    o.resource_root = root;
+    wm::read_document(wmtest::read_bytes(path), path, o);
+  } catch (const wm::InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// The square with its buffer (and optionally an image) at the given URIs.
+std::string square_with_uri(const std::string& buffer_uri, std::size_t byte_length) {
+  Json j = square_json();
+  j["asset"] = {{"version", "2.0"}};
+  j["buffers"] = Json::array({{{"byteLength", byte_length}, {"uri", buffer_uri}}});
+  return j.dump();
+}
+
+}  // namespace
+
+TEST_CASE("hostile URIs: nothing outside the asset's folder (or the resource root) is read") {
+  const std::string dir = wmtest::temp_dir();
+  const std::string secret = "SECRET-BYTES-0123456789-the-owner-must-never-see-these-in-an-output";
+  std::vector<std::uint8_t> secret_bin = square_bin();  // a valid buffer, so that a read would succeed
+  secret_bin.insert(secret_bin.end(), secret.begin(), secret.end());
+  REQUIRE(wmtest::run("mkdir -p '" + dir + "/asset/sub' '" + dir + "/other'").status == 0);
+  wmtest::write_bytes(dir + "/other/secret.bin", secret_bin);
+  wmtest::write_bytes(dir + "/asset/good.bin", square_bin());
+  REQUIRE(::symlink((dir + "/other/secret.bin").c_str(), (dir + "/asset/link.bin").c_str()) == 0);
+  REQUIRE(::symlink("/dev/zero", (dir + "/asset/zero.bin").c_str()) == 0);
+  REQUIRE(::mkfifo((dir + "/asset/fifo.bin").c_str(), 0600) == 0);
+  const std::size_t n = square_bin().size();
+  struct Case {
+    std::string uri, why;
+  };
+  const std::vector<Case> cases = {
+      {dir + "/other/secret.bin", "absolute"},
+      {"file://" + dir + "/other/secret.bin", "remote"},
+      {"../other/secret.bin", "outside"},
+      {"%2e%2e/other/secret.bin", "outside"},
+      {"%2E%2E%2Fother%2Fsecret.bin", "outside"},
+      {"sub/../../other/secret.bin", "outside"},
+      {"link.bin", "outside"},
+      {"/dev/zero", "absolute"},
+      {"zero.bin", "outside"},
+      {"fifo.bin", "regular file"},
+  };
+  std::vector<std::string> files;
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const std::string path = dir + "/asset/hostile" + std::to_string(i) + ".gltf";
+    wmtest::write_text(path, square_with_uri(cases[i].uri, n));
+    files.push_back(path);
+    INFO(cases[i].uri);
+    const std::string msg = read_error(path);
+    CHECK(msg.find(path + ":buffer 0:") == 0);
+    CHECK(msg.find(cases[i].uri) != std::string::npos);  // the URI is named
+    CHECK(msg.find(cases[i].why) != std::string::npos);
+    // The tools: exit 3, no output written, the secret in no message.
+    const std::string out = dir + "/out" + std::to_string(i) + ".glb";
+    auto r = wmtest::run(wmtest::tool("wm-embed") + " -q --key k " + q(path) + " -o " + q(out));
+    CHECK(r.status == 3);
+    CHECK(!wmtest::file_exists(out));
+    CHECK(r.out.find("SECRET") == std::string::npos);
+    CHECK(r.err.find("SECRET") == std::string::npos);
+  }
+  // The same refusals for an image URI (a missing image would only be a warning).
+  {
+    Json j = Json::parse(square_with_uri("good.bin", n));
+    j["images"] = Json::array({{{"uri", "../other/secret.bin"}}});
+    wmtest::write_text(dir + "/asset/image.gltf", j.dump());
+    const std::string msg = read_error(dir + "/asset/image.gltf");
+    CHECK(msg.find(":image 0:") != std::string::npos);
+    CHECK(msg.find("outside") != std::string::npos);
+  }
+  // /dev/zero is never read: memory stays small.
+  {
+    const ChildResult c = in_child([&] { wm::read_document_file(files[7]); });
+    CHECK(c.status == 3);
+    CHECK(c.peak_mib < 256);
+    MESSAGE("/dev/zero URI: refused, peak " << c.peak_mib << " MiB");
+  }
+  // An explicit root admits a sibling folder, and still refuses what leaves it.
+  CHECK(read_error(files[2], dir) == "");
+  CHECK(read_error(files[6], dir) == "");   // the symlink stays inside dir
+  CHECK(read_error(files[0], dir).find("absolute") != std::string::npos);
+  CHECK(read_error(files[8], dir).find("outside") != std::string::npos);  // /dev/zero is outside dir
+  // A buffer file shorter than its byteLength: refused before reading; a longer one is read to byteLength.
+  wmtest::write_text(dir + "/asset/short.gltf", square_with_uri("good.bin", n + 1));
+  CHECK(read_error(dir + "/asset/short.gltf").find("fewer than the byteLength") != std::string::npos);
+  wmtest::write_text(dir + "/asset/fine.gltf", square_with_uri("good.bin", n));
+  CHECK(read_error(dir + "/asset/fine.gltf") == "");
+}
+
+TEST_CASE("hostile JSON: deep nesting and numbers beyond double range are InputErrors with the place") {
+  const std::string name = "deep.gltf";
+  // 60,000 nested arrays inside "extras".
+  std::string deep = R"({"asset":{"version":"2.0"},"extras":)";
+  const std::size_t at = deep.size();
+  deep += std::string(60000, '[') + std::string(60000, ']') + "}";
+  std::vector<std::uint8_t> bytes(deep.begin(), deep.end());
+  check_input_error([&] { read_bytes_doc(bytes, name); }, name, "byte " + std::to_string(at + 255));
+  // Through a tool as well: exit 3, not a crash.
+  const std::string dir = wmtest::temp_dir();
+  wmtest::write_text(dir + "/deep.gltf", deep);
+  auto r = wmtest::run(wmtest::tool("wm-embed") + " -q --key k " + q(dir + "/deep.gltf") + " -o " + q(dir + "/o.gltf"));
+  CHECK(r.status == 3);
+  CHECK(r.err.find("nested deeper") != std::string::npos);
+  // A number beyond double range.
+  Json j = square_json();
+  std::string text = make_gltf_text(j);
+  const std::size_t p = text.find("\"max\":[1.0");
+  REQUIRE(p != std::string::npos);
+  text.replace(p + 7, 3, "1e400");
+  std::vector<std::uint8_t> b2(text.begin(), text.end());
+  check_input_error([&] { read_bytes_doc(b2, "big.gltf"); }, "big.gltf", "byte " + std::to_string(p + 7));
+  // A wrongly typed value deep in the JSON is an InputError too.
+  Json k = square_json();
+  k["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = "zero";
+  std::vector<std::uint8_t> b3 = make_gltf(k, square_bin());
+  check_input_error([&] { read_bytes_doc(b3, "typed.gltf"); }, "typed.gltf", "primitive 0 of mesh 0");
+}
+
+TEST_CASE("many primitives sharing one index accessor: read in linear time") {
+  // A 12×12 grid (288 triangles) drawn by P primitives that share its POSITION and index accessors.
+  std::vector<std::uint8_t> bin;
+  const int g = 12;
+  for (int y = 0; y <= g; ++y)
+    for (int x = 0; x <= g; ++x)
+      for (float f : {float(x), float(y), 0.0f}) put_f32(bin, f);
+  const std::size_t pos_bytes = bin.size();
+  std::size_t nidx = 0;
+  for (int y = 0; y < g; ++y)
+    for (int x = 0; x < g; ++x) {
+      const int v = y * (g + 1) + x;
+      for (int i : {v, v + 1, v + g + 2, v, v + g + 2, v + g + 1}) put_u16(bin, std::uint16_t(i));
+      nidx += 6;
+    }
+  for (int primitives : {200, 2000}) {
+    Json j;
+    Json prims = Json::array();
+    for (int p = 0; p < primitives; ++p) prims.push_back({{"attributes", {{"POSITION", 0}}}, {"indices", 1}});
+    j["meshes"] = Json::array({{{"primitives", prims}}});
+    j["accessors"] = Json::array({{{"bufferView", 0}, {"componentType", 5126}, {"count", (g + 1) * (g + 1)}, {"type", "VEC3"}},
+                                  {{"bufferView", 1}, {"componentType", 5123}, {"count", nidx}, {"type", "SCALAR"}}});
+    j["bufferViews"] = Json::array({{{"buffer", 0}, {"byteLength", pos_bytes}},
+                                    {{"buffer", 0}, {"byteOffset", pos_bytes}, {"byteLength", 2 * nidx}}});
+    const std::vector<std::uint8_t> bytes = make_gltf(j, bin);
+    const auto t0 = std::chrono::steady_clock::now();
+    wm::Document d = read_bytes_doc(bytes);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    CHECK(d.mesh.num_faces() == std::size_t(primitives) * nidx / 3);
+    MESSAGE(primitives << " primitives (" << bytes.size() / 1024 << " KiB, " << d.mesh.num_faces() << " faces): read in "
+                       << seconds << " s");
+    CHECK(seconds < 1.0);
+  }
+}
+
+TEST_CASE("hostile Draco: a small stream declaring huge counts is refused before decoding, in bounded memory") {
+  // DenseSphere's Draco payload (Edgebreaker, 30,720 faces) with its face count raised.
+  const gl::Asset sphere = load(data_path("gltf-transform-tests/DenseSphere.glb"));
+  std::size_t view = 0;
+  for (const Json& mesh : gl::array_member(sphere.json, "meshes", "x"))
+    for (const Json& prim : mesh["primitives"])
+      if (const Json* d = draco_of(prim)) view = (*d)["bufferView"].get<std::size_t>();
+  std::vector<std::uint8_t> payload = view_data(sphere, view);
+  REQUIRE(payload.size() > 1000);
+  REQUIRE(payload[8] == 1);  // Edgebreaker: traversal byte, then varint vertices, varint faces
+  std::size_t p = 12;
+  while (payload[p] & 0x80) ++p;
+  const std::size_t faces_at = ++p;
+  std::size_t faces_end = faces_at;
+  while (payload[faces_end] & 0x80) ++faces_end;
+  ++faces_end;
+  for (std::uint32_t declared : {30720u * 16, 200000000u}) {
+    std::vector<std::uint8_t> bomb(payload.begin(), payload.begin() + std::ptrdiff_t(faces_at));
+    for (std::uint32_t v = declared;; v >>= 7) {
+      bomb.push_back(std::uint8_t((v & 0x7F) | (v >= 0x80 ? 0x80 : 0)));
+      if (v < 0x80) break;
+    }
+    bomb.insert(bomb.end(), payload.begin() + std::ptrdiff_t(faces_end), payload.end());
+    Json j;
+    j["extensionsUsed"] = {"KHR_draco_mesh_compression"};
+    j["meshes"] = Json::array({{{"primitives", Json::array({{{"attributes", {{"POSITION", 0}}},
+                                                              {"extensions", {{"KHR_draco_mesh_compression",
+                                                                               {{"bufferView", 0}, {"attributes", {{"POSITION", 0}}}}}}}}})}}});
+    j["accessors"] = Json::array({{{"componentType", 5126}, {"count", 15362}, {"type", "VEC3"}}});
+    j["bufferViews"] = Json::array({{{"buffer", 0}, {"byteLength", bomb.size()}}});
+    const std::vector<std::uint8_t> bytes = make_gltf(j, bomb);
+    INFO("declared faces: " << declared);
+    check_input_error([&] { read_bytes_doc(bytes, "bomb.gltf"); }, "bomb.gltf", "bufferView 0");
+    const ChildResult c = in_child([&] { read_bytes_doc(bytes, "bomb.gltf"); });
+    CHECK(c.status == 3);
+    CHECK(c.peak_mib < 256);
+    MESSAGE(bomb.size() << "-byte Draco stream declaring " << declared << " faces: refused, peak " << c.peak_mib << " MiB");
+  }
+}
+
+TEST_CASE("hostile EXT_meshopt_compression: counts, strides, filters and ranges checked before decoding") {
+  // A square whose positions are meshopt-compressed (ATTRIBUTES) into buffer 0, decoded into
+  // the fallback buffer 1.
+  std::vector<std::uint8_t> plain = square_bin();
+  std::vector<std::uint8_t> enc(meshopt_encodeVertexBufferBound(4, 12));
+  enc.resize(meshopt_encodeVertexBuffer(enc.data(), enc.size(), plain.data(), 4, 12));
+  std::vector<std::uint8_t> bin = enc;
+  while (bin.size() % 4) bin.push_back(0);
+  const std::size_t idx_at = bin.size();
+  bin.insert(bin.end(), plain.begin() + 48, plain.end());
+  auto make = [&](const Json& ext_patch, std::uint64_t fallback_length) {
+    Json j = square_json();
+    j["extensionsUsed"] = {"EXT_meshopt_compression"};
+    j["extensionsRequired"] = {"EXT_meshopt_compression"};
+    Json ext = {{"buffer", 0}, {"byteLength", enc.size()}, {"byteStride", 12}, {"count", 4}, {"mode", "ATTRIBUTES"}};
+    for (auto it = ext_patch.begin(); it != ext_patch.end(); ++it) ext[it.key()] = it.value();
+    j["bufferViews"] = Json::array({{{"buffer", 1}, {"byteLength", 48}, {"byteStride", 12}, {"extensions", {{"EXT_meshopt_compression", ext}}}},
+                                    {{"buffer", 0}, {"byteOffset", idx_at}, {"byteLength", 12}}});
+    std::vector<std::uint8_t> b = make_gltf(j, bin);
+    Json k = Json::parse(b.begin(), b.end());
+    k["buffers"].push_back({{"byteLength", fallback_length}, {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}});
+    const std::string s = k.dump();
+    return std::vector<std::uint8_t>(s.begin(), s.end());
+  };
+  // The well-formed file reads, and its fallback buffer is sized by its views, not its byteLength.
+  wm::Document d = read_bytes_doc(make(Json::object(), 48));
+  CHECK(d.mesh.positions == std::vector<double>({0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0}));
+  CHECK(d.mesh.num_faces() == 2);
+  const std::vector<std::pair<Json, std::string>> bad = {
+      {{{"count", 400000000}}, "cannot come from"},
+      {{{"byteStride", 6}}, "multiple of 4"},
+      {{{"filter", "COLOR"}}, "COLOR"},
+      {{{"mode", "POINTS"}}, "POINTS"},
+      {{{"byteLength", 1000000}}, "outside buffer 0"},
+      {{{"buffer", 1}}, "fallback buffer"},
+      {{{"filter", "QUATERNION"}}, "does not suit the filter"},
+  };
+  for (const auto& [patch, what] : bad) {
+    INFO(patch.dump());
+    bool thrown = false;
+    try {
+      read_bytes_doc(make(patch, 48));
+    } catch (const wm::InputError& e) {
+      thrown = true;
+      CHECK(e.place() == "bufferView 0");
+      CHECK(std::string(e.what()).find(what) != std::string::npos);
+    }
+    CHECK(thrown);
+  }
+  // Corrupt compressed bytes: the decoder's error, as an InputError.
+  std::vector<std::uint8_t> saved = bin;
+  for (std::size_t i = 1; i < enc.size(); ++i) bin[i] = 0xFF;
+  check_input_error([&] { read_bytes_doc(make(Json::object(), 48)); }, "test.gltf", "bufferView 0");
+  bin = saved;
+  // A fallback buffer declaring 4 GB takes no memory for it.
+  const ChildResult c = in_child([&] { read_bytes_doc(make(Json::object(), 4000000000ull)); });
+  CHECK(c.status == 0);
+  CHECK(c.peak_mib < 256);
 }

@@ -59,6 +59,12 @@ struct Document {
 struct ReadOptions {
   // Folder against which a .gltf's relative URIs are resolved; empty = the current directory.
   std::string base_dir;
+  // The folder that a .gltf's external files must lie in; empty = base_dir. A URI that is an
+  // absolute path, or that leads outside this folder (through "..", percent-encoded or not, or a
+  // symbolic link), or to anything but a regular file (a device, a FIFO), is refused with an
+  // InputError naming the URI; nothing outside the root is opened. A buffer file is checked
+  // against its declared byteLength before it is read, and only those bytes are read.
+  std::string resource_root;
 };
 
 // Parses a document from its bytes. `resources` are used for a .gltf's external URIs when they

@@ -5,7 +5,13 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cerrno>
+#include <cstdlib>
 #include <cstring>
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "io/gltf/gltf.hpp"
 #include "wm/error.hpp"
@@ -72,6 +78,38 @@ bool is_meshopt_fallback(const Json& buffer) {
   const Json* mo = ext ? member(*ext, "EXT_meshopt_compression") : nullptr;
   const Json* fb = mo ? member(*mo, "fallback") : nullptr;
   return fb && fb->is_boolean() && fb->get<bool>();
+}
+
+// JSON nesting is bounded before parsing: glTF needs a handful of levels, and a value nested
+// tens of thousands deep would exhaust the stack of recursive code (the serializer) later.
+constexpr std::size_t kMaxJsonDepth = 256;
+
+void check_nesting(const std::vector<std::uint8_t>& bytes, std::size_t begin, std::size_t end, const std::string& name) {
+  std::size_t depth = 0;
+  bool in_string = false;
+  for (std::size_t i = begin; i < end; ++i) {
+    const std::uint8_t c = bytes[i];
+    if (in_string) {
+      if (c == '\\') ++i;
+      else if (c == '"') in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > kMaxJsonDepth)
+        throw InputError(name, at_byte(i), "JSON nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+    } else if ((c == ']' || c == '}') && depth > 0) {
+      --depth;
+    }
+  }
+}
+
+// Where the number that nlohmann's message quotes ("number overflow parsing '1e400'") starts.
+std::size_t number_place(const std::vector<std::uint8_t>& bytes, std::size_t begin, std::size_t end, const std::string& what) {
+  const std::size_t q1 = what.find('\''), q2 = q1 == std::string::npos ? q1 : what.find('\'', q1 + 1);
+  if (q2 == std::string::npos || q2 == q1 + 1) return begin;
+  const std::string literal = what.substr(q1 + 1, q2 - q1 - 1);
+  auto it = std::search(bytes.begin() + std::ptrdiff_t(begin), bytes.begin() + std::ptrdiff_t(end), literal.begin(), literal.end());
+  return std::size_t(it - bytes.begin());
 }
 
 }  // namespace
@@ -179,35 +217,111 @@ const char* guess_mime(const std::vector<std::uint8_t>& b) {
 
 // ---- loading -----------------------------------------------------------------------------------
 
+namespace {
+
+// The canonical form of an existing path (symbolic links resolved), or "" if it has none.
+std::string canonical(const std::string& path) {
+  char* r = ::realpath(path.c_str(), nullptr);
+  if (!r) return {};
+  std::string out(r);
+  std::free(r);
+  return out;
+}
+
+bool is_within(const std::string& file, const std::string& root) {
+  if (root == "/") return true;
+  return file.size() > root.size() && file.compare(0, root.size(), root) == 0 && file[root.size()] == '/';
+}
+
+// Reads `path` (relative to ctx.base_dir) from disk if it resolves to a regular file inside the
+// resource root; byte_length > 0 reads only that many bytes and requires them.
+Fetch read_from_disk(const LoadContext& ctx, const std::string& path, std::uint64_t byte_length,
+                     std::vector<std::uint8_t>& out, std::string& why) {
+  // 1. The URI itself: relative, no NUL.
+  if (path.empty() || path[0] == '/' || path[0] == '\\' || (path.size() > 1 && std::isalpha(static_cast<unsigned char>(path[0])) && path[1] == ':')) {
+    why = "it is an absolute path (only paths relative to the asset are read)";
+    return Fetch::refused;
+  }
+  if (path.find('\0') != std::string::npos) {
+    why = "it contains a NUL character";
+    return Fetch::refused;
+  }
+  // 2. Where it leads, symbolic links followed, against the root.
+  const std::string base = ctx.base_dir.empty() ? std::string(".") : ctx.base_dir;
+  const std::string root_dir = ctx.resource_root.empty() ? base : ctx.resource_root;
+  const std::string root = canonical(root_dir);
+  if (root.empty()) {
+    why = "the resource root '" + root_dir + "' does not exist";
+    return Fetch::refused;
+  }
+  const std::string full = base + "/" + path;
+  const std::string file = canonical(full);
+  if (file.empty()) {
+    why = "cannot read " + full + " (" + std::strerror(errno) + ")";
+    return Fetch::missing;
+  }
+  if (!is_within(file, root)) {
+    why = "it leads outside the resource root '" + root_dir + "'";
+    return Fetch::refused;
+  }
+  // 3. A regular file, large enough, read without blocking on a FIFO or a device.
+  struct stat st;
+  if (::stat(file.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) {
+    why = "it is not a regular file";
+    return Fetch::refused;
+  }
+  const int fd = ::open(file.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0 || ::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    if (fd >= 0) ::close(fd);
+    why = "cannot read " + full + " (" + std::strerror(errno) + ")";
+    return Fetch::missing;
+  }
+  const std::uint64_t size = std::uint64_t(st.st_size);
+  if (byte_length > size) {
+    ::close(fd);
+    why = full + " has " + std::to_string(size) + " bytes, fewer than the byteLength of " + std::to_string(byte_length);
+    return Fetch::missing;
+  }
+  out.assign(std::size_t(byte_length ? byte_length : size), 0);
+  std::size_t got = 0;
+  while (got < out.size()) {
+    const ssize_t n = ::read(fd, out.data() + got, out.size() - got);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    got += std::size_t(n);
+  }
+  ::close(fd);
+  if (got != out.size()) {
+    why = "cannot read " + full + " (it changed while being read)";
+    return Fetch::missing;
+  }
+  return Fetch::ok;
+}
+
+}  // namespace
+
 // The bytes of an external file: from ctx.resources, else from disk (then recorded in ctx.loaded).
-// Returns false (with `why`) if it cannot be had.
-bool fetch(const LoadContext& ctx, const std::string& path, std::vector<std::uint8_t>& out, std::string& why) {
+Fetch fetch(const LoadContext& ctx, const std::string& path, std::vector<std::uint8_t>& out, std::string& why,
+            std::uint64_t byte_length) {
   if (ctx.resources)
     for (const Resource& r : *ctx.resources)
       if (r.uri == path) {
         out = r.bytes;
-        return true;
+        return Fetch::ok;
       }
   if (ctx.loaded)
     for (const Resource& r : *ctx.loaded)
       if (r.uri == path) {
         out = r.bytes;
-        return true;
+        return Fetch::ok;
       }
   if (!ctx.loaded) {
     why = "not among the document's resources";
-    return false;
+    return Fetch::missing;
   }
-  std::string full = path;
-  if (path[0] != '/') full = (ctx.base_dir.empty() ? std::string(".") : ctx.base_dir) + "/" + path;
-  try {
-    out = read_file_bytes(full);
-  } catch (const Error& e) {
-    why = "cannot read " + full + " (" + e.message() + ")";
-    return false;
-  }
-  ctx.loaded->push_back(Resource{path, out});
-  return true;
+  const Fetch f = read_from_disk(ctx, path, byte_length, out, why);
+  if (f == Fetch::ok) ctx.loaded->push_back(Resource{path, out});
+  return f;
 }
 
 std::size_t component_size(int t) {
@@ -350,11 +464,15 @@ Asset load_asset(const std::vector<std::uint8_t>& bytes, const std::string& name
     // GLB pads the JSON chunk with spaces; some writers pad with NULs.
     while (json_end > json_begin && (bytes[json_end - 1] == 0 || bytes[json_end - 1] == ' ')) --json_end;
   }
+  check_nesting(bytes, json_begin, json_end, name);
   try {
     a.json = Json::parse(bytes.begin() + std::ptrdiff_t(json_begin), bytes.begin() + std::ptrdiff_t(json_end));
   } catch (const Json::parse_error& e) {
     std::size_t off = json_begin + (e.byte > 0 ? std::size_t(e.byte) - 1 : 0);
     throw InputError(name, at_byte(std::min(off, bytes.size())), "invalid JSON: " + parse_error_text(e.what()));
+  } catch (const Json::exception& e) {  // out_of_range: a number beyond the range of a double (1e400)
+    throw InputError(name, at_byte(number_place(bytes, json_begin, json_end, e.what())),
+                     "invalid JSON: " + parse_error_text(e.what()));
   }
   // Indentation: the white space that starts the first indented line.
   for (std::size_t i = json_begin; i < json_end; ++i)
@@ -396,8 +514,9 @@ Asset load_asset(const std::vector<std::uint8_t>& bytes, const std::string& name
         if (buf.path.empty() || has_scheme(buf.path))
           throw InputError(name, place, "URI '" + buf.uri + "' is not a relative file reference (remote URIs are not supported)");
         std::string why;
-        if (!fetch(ctx, buf.path, buf.bytes, why))
-          throw InputError(name, place, "buffer file '" + buf.uri + "' is missing: " + why);
+        const Fetch f = fetch(ctx, buf.path, buf.bytes, why, length);
+        if (f == Fetch::refused) throw InputError(name, place, "URI '" + buf.uri + "' is refused: " + why);
+        if (f != Fetch::ok) throw InputError(name, place, "buffer file '" + buf.uri + "' is missing: " + why);
       }
     } else if (a.glb && i == 0 && has_bin) {
       buf.kind = BufferKind::glb_bin;
@@ -428,7 +547,9 @@ Asset load_asset(const std::vector<std::uint8_t>& bytes, const std::string& name
         if (ctx.warnings) ctx.warnings->push_back(name + ":" + place + ": remote image '" + uri + "' is not loaded");
         continue;
       }
-      if (!fetch(ctx, path, data, why) && ctx.warnings)
+      const Fetch f = fetch(ctx, path, data, why);
+      if (f == Fetch::refused) throw InputError(name, place, "URI '" + uri + "' is refused: " + why);
+      if (f != Fetch::ok && ctx.warnings)
         ctx.warnings->push_back(name + ":" + place + ": image file '" + uri + "' is missing (" + why +
                                 "); it is carried by reference only");
     }

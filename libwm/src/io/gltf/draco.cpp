@@ -34,11 +34,95 @@
 namespace wm::io::gltf {
 namespace {
 
+// ---- declared counts, checked before the decoder allocates for them ----------------------------
+//
+// A Draco stream states its face and vertex counts up front and the decoder sizes its tables from
+// them; a small stream declaring millions of faces would take gigabytes before failing. Real
+// streams need well over a bit per face (the assets of the test data: 0.02 to 0.8 faces per
+// byte), so counts above kMaxPerByte per byte of stream are refused before decoding.
+constexpr std::uint64_t kMaxPerByte = 4, kMaxSlack = 4096;
+
+struct StreamReader {
+  const std::uint8_t* data;
+  std::size_t size, pos;
+  bool byte(std::uint64_t& v) {
+    if (pos >= size) return false;
+    v = data[pos++];
+    return true;
+  }
+  bool varint(std::uint64_t& v) {  // LEB128, at most 5 bytes for a 32-bit value
+    v = 0;
+    for (int shift = 0; shift < 35; shift += 7) {
+      std::uint64_t b;
+      if (!byte(b)) return false;
+      v |= (b & 0x7F) << shift;
+      if (!(b & 0x80)) return true;
+    }
+    return false;
+  }
+  bool skip(std::uint64_t n) {
+    if (n > size - pos) return false;
+    pos += std::size_t(n);
+    return true;
+  }
+  bool name() {
+    std::uint64_t n;
+    return byte(n) && skip(n);
+  }
+  // One metadata tree: entries (name, size, bytes) and sub-metadata, read iteratively.
+  bool metadata() {
+    std::uint64_t pending = 0;
+    bool root = true;
+    while (root || pending > 0) {
+      if (!root) {
+        --pending;
+        if (!name()) return false;
+      }
+      root = false;
+      std::uint64_t entries, subs, value_size;
+      if (!varint(entries)) return false;
+      for (std::uint64_t i = 0; i < entries; ++i)
+        if (!name() || !varint(value_size) || !skip(value_size)) return false;
+      if (!varint(subs) || subs > size - pos) return false;
+      pending += subs;
+    }
+    return true;
+  }
+};
+
+void check_declared_counts(const std::uint8_t* data, std::size_t size, const std::string& file, const std::string& place) {
+  if (data[5] != 2 || data[6] != 2)
+    throw InputError(file, place, "Draco bitstream version " + std::to_string(data[5]) + "." + std::to_string(data[6]) +
+                                      " is not 2.2, the version KHR_draco_mesh_compression specifies");
+  StreamReader r{data, size, 11};
+  const bool has_metadata = (data[9] | data[10] << 8) & 0x8000;
+  bool ok = true;
+  if (has_metadata) {
+    std::uint64_t attribute_metadata, id;
+    ok = r.varint(attribute_metadata) && attribute_metadata <= size;
+    for (std::uint64_t i = 0; ok && i < attribute_metadata; ++i) ok = r.varint(id) && r.metadata();
+    ok = ok && r.metadata();
+  }
+  std::uint64_t faces = 0, vertices = 0, traversal, attribute_data, symbols, splits;
+  if (ok && data[8] == draco::MESH_EDGEBREAKER_ENCODING)
+    ok = r.byte(traversal) && r.varint(vertices) && r.varint(faces) && r.byte(attribute_data) && r.varint(symbols) &&
+         r.varint(splits) && (vertices += splits, true);
+  else if (ok)
+    ok = r.varint(faces) && r.varint(vertices);
+  if (!ok) throw InputError(file, place, "corrupt Draco data: truncated header");
+  const std::uint64_t limit = kMaxPerByte * size + kMaxSlack;
+  if (faces > limit || vertices > 3 * limit)
+    throw InputError(file, place, "corrupt Draco data: " + std::to_string(faces) + " faces and " +
+                                      std::to_string(vertices) + " vertices declared in " + std::to_string(size) +
+                                      " bytes (more than " + std::to_string(kMaxPerByte) + " faces per byte)");
+}
+
 std::unique_ptr<draco::Mesh> decode_mesh(const std::uint8_t* data, std::size_t size, bool skip_transforms,
                                          const std::string& file, const std::string& place) {
   if (size < 11 || std::memcmp(data, "DRACO", 5) != 0)
     throw InputError(file, place, "corrupt Draco data: no DRACO header");
   if (data[7] != 1) throw InputError(file, place, "the Draco data is a point cloud, not a triangle mesh");
+  check_declared_counts(data, size, file, place);
   draco::DecoderBuffer buffer;
   buffer.Init(reinterpret_cast<const char*>(data), size);
   draco::Decoder decoder;

@@ -177,25 +177,12 @@ std::pair<const std::uint8_t*, std::size_t> view_bytes(const Asset& a, std::size
   return {a.buffers[b].bytes.data() + off, std::size_t(len)};
 }
 
-}  // namespace
-
-void read_gltf(Document& doc, const ReadOptions& options) {
-  const std::string& file = doc.name;
-  std::vector<Resource> loaded;
-  gltf::LoadContext ctx;
-  ctx.base_dir = options.base_dir;
-  ctx.resources = &doc.resources;
-  ctx.loaded = &loaded;
-  ctx.warnings = &doc.warnings;
-  ctx.load_images = true;
-  Asset a = gltf::load_asset(doc.bytes, file, ctx);
-  for (Resource& r : loaded) doc.resources.push_back(std::move(r));
-
+// Step 1: the triangle primitives of every mesh (points and lines are passed through).
+std::vector<TrianglePrimitive> triangle_primitives(const Asset& a) {
+  const std::string& file = a.name;
   const Json& accessors = gltf::array_member(a.json, "accessors", file);
   const Json& views = gltf::array_member(a.json, "bufferViews", file);
   const Json& meshes = gltf::array_member(a.json, "meshes", file);
-
-  // 1. The triangle primitives.
   std::vector<TrianglePrimitive> prims;
   for (std::size_t m = 0; m < meshes.size(); ++m) {
     const Json& mesh = gltf::object_at(meshes, m, file, gltf::place_of("mesh", m));
@@ -227,8 +214,12 @@ void read_gltf(Document& doc, const ReadOptions& options) {
       prims.push_back(t);
     }
   }
+  return prims;
+}
 
-  // 2. The distinct POSITION accessors, in index order.
+// Step 2: the distinct POSITION accessors, in index order, each with its Draco payload if any.
+std::map<std::size_t, PositionSource> position_accessors(const Asset& a, const std::vector<TrianglePrimitive>& prims) {
+  const std::string& file = a.name;
   std::map<std::size_t, PositionSource> by_accessor;
   std::map<long, std::size_t> accessor_of_draco_view;
   for (const TrianglePrimitive& t : prims) {
@@ -251,150 +242,212 @@ void read_gltf(Document& doc, const ReadOptions& options) {
                            " is shared with a primitive that is compressed differently (Draco)");
     }
   }
+  return by_accessor;
+}
 
+// The Draco payload of bufferView v, decoded once.
+const gltf::DracoData& draco_payload(const Asset& a, long v, std::uint32_t values_of, std::map<long, gltf::DracoData>& cache) {
+  auto it = cache.find(v);
+  if (it == cache.end()) {
+    auto [data, size] = view_bytes(a, std::size_t(v), a.name);
+    it = cache.emplace(v, gltf::decode_draco(data, size, int(values_of), a.name, gltf::place_of("bufferView", std::size_t(v))))
+             .first;
+  }
+  return it->second;
+}
+
+// The positions of a Draco POSITION accessor, and their storage.
+std::vector<double> draco_positions(const Asset& a, PositionSource& s, std::map<long, gltf::DracoData>& cache,
+                                    std::vector<std::string>& warnings) {
+  const std::string& file = a.name;
+  const std::string place = gltf::place_of("accessor", s.accessor);
+  const Json& acc = gltf::array_member(a.json, "accessors", file)[s.accessor];
+  const gltf::DracoData& d = draco_payload(a, s.draco_view, s.draco_id, cache);
+  const gltf::DracoAttribute* pa = nullptr;
+  for (const auto& at : d.attributes)
+    if (at.unique_id == s.draco_id) pa = &at;
+  if (!pa || pa->components != 3 || pa->values.size() != 3 * d.num_points)
+    throw InputError(file, gltf::place_of("bufferView", std::size_t(s.draco_view)),
+                     "the Draco data has no 3-component attribute with id " + std::to_string(s.draco_id) +
+                         " for POSITION");
+  const std::uint64_t count = gltf::required_uint(acc, "count", file, place);
+  if (count != d.num_points)
+    throw InputError(file, place, "count " + std::to_string(count) + " does not match the " +
+                                      std::to_string(d.num_points) + " points of the Draco data in bufferView " +
+                                      std::to_string(s.draco_view));
+  if (s.component_type == gltf::kFloat && pa->data_type != 9 /* DT_FLOAT32 */)
+    throw InputError(file, place, "a float POSITION accessor over integer Draco data is not supported");
+  if (gltf::member(acc, "bufferView"))
+    warnings.push_back(file + ":" + place +
+                       ": the uncompressed fallback of this Draco POSITION accessor is not updated on write");
+  s.count = d.num_points;
+  s.draco_data_type = pa->data_type;
+  s.storage.kind = pa->quantization_bits > 0 ? "draco " + std::to_string(pa->quantization_bits) + "-bit"
+                                             : storage_kind(s.component_type, s.normalized);
+  if (pa->quantization_bits > 0) s.storage.step = pa->quantization_range / (std::ldexp(1.0, pa->quantization_bits) - 1);
+  return pa->values;
+}
+
+// Step 3a: the values of one POSITION accessor (dequantized); fills s's count and storage.
+std::vector<double> position_values(const Asset& a, PositionSource& s, std::map<long, gltf::DracoData>& cache,
+                                    std::vector<std::string>& warnings) {
+  const std::string& file = a.name;
+  const std::string place = gltf::place_of("accessor", s.accessor);
+  const Json& acc = gltf::object_at(gltf::array_member(a.json, "accessors", file), s.accessor, file, place);
+  if (gltf::string_member(acc, "type", file, place) != "VEC3")
+    throw InputError(file, place, "a POSITION accessor must be of type VEC3");
+  s.component_type = int(std::min<std::uint64_t>(gltf::required_uint(acc, "componentType", file, place), 1u << 20));
+  if (const Json* n = gltf::member(acc, "normalized")) s.normalized = n->is_boolean() && n->get<bool>();
+  const int ct = s.component_type;
+  if (ct != gltf::kFloat && ct != gltf::kByte && ct != gltf::kUnsignedByte && ct != gltf::kShort &&
+      ct != gltf::kUnsignedShort)
+    throw InputError(file, place, "POSITION componentType " + std::to_string(ct) +
+                                      " is neither float nor a KHR_mesh_quantization integer type");
+  std::vector<double> values;
+  if (s.draco_view >= 0) {
+    values = draco_positions(a, s, cache, warnings);
+  } else {
+    gltf::AccessorInfo info = gltf::resolve_accessor(a, s.accessor);
+    s.count = info.count;
+    values = gltf::read_accessor(a, info);
+    s.storage.kind = storage_kind(ct, s.normalized);
+  }
+  if (s.normalized && ct != gltf::kFloat)
+    for (double& v : values) v = gltf::normalize_component(v, ct);
+  if (s.storage.step == 0) s.storage.step = ct == gltf::kFloat ? float_step(max_abs(values)) : integer_step(ct, s.normalized);
+  s.storage.accessor = s.accessor;
+  return values;
+}
+
+// Step 3: positions, welded per accessor, into doc.mesh; the sources into the layout.
+void weld_positions(Document& doc, const Asset& a, std::map<std::size_t, PositionSource>& by_accessor,
+                    GltfLayout& layout, std::map<long, gltf::DracoData>& cache,
+                    std::map<std::size_t, std::size_t>& source_index) {
+  std::size_t next_source = 0;
+  for (auto& [acc_index, s] : by_accessor) {
+    const std::vector<double> values = position_values(a, s, cache, doc.warnings);
+    s.first = next_source;
+    next_source += s.count;
+    if (next_source > 0xFFFFFFFFull) throw InputError(doc.name, gltf::place_of("accessor", acc_index), "too many vertices");
+    Welder welder(doc.mesh.positions, s.count);
+    doc.welded_of_source.reserve(next_source);
+    for (std::size_t e = 0; e < s.count; ++e) doc.welded_of_source.push_back(welder.add(&values[3 * e]));
+    source_index[acc_index] = layout.sources.size();
+    layout.sources.push_back(s);
+  }
+}
+
+// Step 4a: the corner indices of one primitive (Draco faces, its indices accessor, or 0..n-1).
+std::vector<std::uint32_t> primitive_indices(const Asset& a, const TrianglePrimitive& t, const PositionSource& s,
+                                             std::map<long, gltf::DracoData>& cache, std::vector<std::string>& warnings) {
+  const std::string& file = a.name;
+  const std::string place = gltf::prim_place(t.mesh, t.prim);
+  std::vector<std::uint32_t> idx;
+  if (t.draco_view >= 0) {
+    idx = draco_payload(a, t.draco_view, s.draco_id, cache).faces;
+    if (t.indices >= 0) {
+      const Json& acc = gltf::array_member(a.json, "accessors", file)[std::size_t(t.indices)];
+      if (gltf::uint_member(acc, "count", 0, file, gltf::place_of("accessor", std::size_t(t.indices))) != idx.size())
+        warnings.push_back(file + ":" + place + ": the indices accessor count does not match the " +
+                           std::to_string(idx.size() / 3) + " Draco faces");
+    }
+  } else if (t.indices >= 0) {
+    gltf::AccessorInfo info = gltf::resolve_accessor(a, std::size_t(t.indices));
+    const std::string iplace = gltf::place_of("accessor", info.index);
+    if (info.components != 1 || (info.component_type != gltf::kUnsignedByte &&
+                                 info.component_type != gltf::kUnsignedShort &&
+                                 info.component_type != gltf::kUnsignedInt))
+      throw InputError(file, iplace, "indices must be SCALAR unsigned byte, short or int");
+    std::vector<double> raw = gltf::read_accessor(a, info);
+    idx.resize(raw.size());
+    for (std::size_t k = 0; k < raw.size(); ++k) {
+      if (raw[k] >= double(s.count))
+        throw InputError(file, place,
+                         "index " + std::to_string(std::uint64_t(raw[k])) + " at position " + std::to_string(k) +
+                             " of accessor " + std::to_string(info.index) + " is out of range (POSITION accessor " +
+                             std::to_string(s.accessor) + " has " + std::to_string(s.count) + " elements)");
+      idx[k] = static_cast<std::uint32_t>(raw[k]);
+    }
+  } else {
+    idx.resize(s.count);
+    for (std::size_t k = 0; k < s.count; ++k) idx[k] = static_cast<std::uint32_t>(k);
+  }
+  return idx;
+}
+
+// Step 4: the faces of one primitive, triangles that repeat a welded vertex left out.
+void emit_faces(Document& doc, const TrianglePrimitive& t, const PositionSource& s, const std::vector<std::uint32_t>& idx) {
+  const std::string place = gltf::prim_place(t.mesh, t.prim);
+  std::size_t degenerate = 0, tris = 0;
+  auto emit = [&](std::uint32_t i0, std::uint32_t i1, std::uint32_t i2) {
+    const std::uint32_t w0 = doc.welded_of_source[s.first + i0], w1 = doc.welded_of_source[s.first + i1],
+                        w2 = doc.welded_of_source[s.first + i2];
+    ++tris;
+    if (w0 == w1 || w1 == w2 || w0 == w2) {
+      ++degenerate;
+      return;
+    }
+    doc.mesh.faces.insert(doc.mesh.faces.end(), {w0, w1, w2});  // geometric growth: linear in all primitives
+  };
+  const std::size_t n = idx.size();
+  if (t.mode == 4 || t.draco_view >= 0) {
+    if (n % 3 != 0)
+      doc.warnings.push_back(doc.name + ":" + place + ": " + std::to_string(n % 3) +
+                             " trailing indices that make no triangle are ignored");
+    for (std::size_t k = 0; k + 3 <= n; k += 3) emit(idx[k], idx[k + 1], idx[k + 2]);
+  } else if (t.mode == 5) {  // strip: odd triangles are flipped to keep the winding
+    for (std::size_t k = 0; k + 3 <= n; ++k)
+      if (k % 2 == 0)
+        emit(idx[k], idx[k + 1], idx[k + 2]);
+      else
+        emit(idx[k + 1], idx[k], idx[k + 2]);
+  } else {  // fan
+    for (std::size_t k = 1; k + 2 <= n; ++k) emit(idx[k], idx[k + 1], idx[0]);
+  }
+  if (degenerate)
+    doc.warnings.push_back(doc.name + ":" + place + ": " + std::to_string(degenerate) + " of " + std::to_string(tris) +
+                           " triangles repeat a vertex after welding; they are left out of the mesh (the file "
+                           "keeps them)");
+}
+
+void read_gltf_steps(Document& doc, const ReadOptions& options) {
+  // 0. The container, the JSON, every buffer (decoded where compressed) and image.
+  std::vector<Resource> loaded;
+  gltf::LoadContext ctx;
+  ctx.base_dir = options.base_dir;
+  ctx.resource_root = options.resource_root;
+  ctx.resources = &doc.resources;
+  ctx.loaded = &loaded;
+  ctx.warnings = &doc.warnings;
+  ctx.load_images = true;
+  Asset a = gltf::load_asset(doc.bytes, doc.name, ctx);
+  for (Resource& r : loaded) doc.resources.push_back(std::move(r));
+  // 1.-2. The triangle primitives and their POSITION accessors.
+  const std::vector<TrianglePrimitive> prims = triangle_primitives(a);
+  std::map<std::size_t, PositionSource> by_accessor = position_accessors(a, prims);
   // 3. Positions, welded per accessor.
   auto layout = std::make_shared<GltfLayout>();
   std::map<long, gltf::DracoData> draco_cache;
   std::map<std::size_t, std::size_t> source_index;  // accessor -> index in layout->sources
-  std::size_t next_source = 0;
-  std::vector<double> values;
-  for (auto& [acc_index, s] : by_accessor) {
-    const std::string place = gltf::place_of("accessor", acc_index);
-    const Json& acc = gltf::object_at(accessors, acc_index, file, place);
-    if (gltf::string_member(acc, "type", file, place) != "VEC3")
-      throw InputError(file, place, "a POSITION accessor must be of type VEC3");
-    s.component_type = int(std::min<std::uint64_t>(gltf::required_uint(acc, "componentType", file, place), 1u << 20));
-    if (const Json* n = gltf::member(acc, "normalized")) s.normalized = n->is_boolean() && n->get<bool>();
-    const int ct = s.component_type;
-    if (ct != gltf::kFloat && ct != gltf::kByte && ct != gltf::kUnsignedByte && ct != gltf::kShort &&
-        ct != gltf::kUnsignedShort)
-      throw InputError(file, place, "POSITION componentType " + std::to_string(ct) +
-                                        " is neither float nor a KHR_mesh_quantization integer type");
-    if (s.draco_view >= 0) {
-      auto it = draco_cache.find(s.draco_view);
-      if (it == draco_cache.end()) {
-        auto [data, size] = view_bytes(a, std::size_t(s.draco_view), file);
-        it = draco_cache
-                 .emplace(s.draco_view, gltf::decode_draco(data, size, int(s.draco_id), file,
-                                                           gltf::place_of("bufferView", std::size_t(s.draco_view))))
-                 .first;
-      }
-      const gltf::DracoData& d = it->second;
-      const gltf::DracoAttribute* pa = nullptr;
-      for (const auto& at : d.attributes)
-        if (at.unique_id == s.draco_id) pa = &at;
-      if (!pa || pa->components != 3 || pa->values.size() != 3 * d.num_points)
-        throw InputError(file, gltf::place_of("bufferView", std::size_t(s.draco_view)),
-                         "the Draco data has no 3-component attribute with id " + std::to_string(s.draco_id) +
-                             " for POSITION");
-      const std::uint64_t count = gltf::required_uint(acc, "count", file, place);
-      if (count != d.num_points)
-        throw InputError(file, place, "count " + std::to_string(count) + " does not match the " +
-                                          std::to_string(d.num_points) + " points of the Draco data in bufferView " +
-                                          std::to_string(s.draco_view));
-      if (ct == gltf::kFloat && pa->data_type != 9 /* DT_FLOAT32 */)
-        throw InputError(file, place, "a float POSITION accessor over integer Draco data is not supported");
-      if (gltf::member(acc, "bufferView"))
-        doc.warnings.push_back(file + ":" + place +
-                               ": the uncompressed fallback of this Draco POSITION accessor is not updated on write");
-      s.count = d.num_points;
-      s.draco_data_type = pa->data_type;
-      values = pa->values;
-      s.storage.kind = pa->quantization_bits > 0 ? "draco " + std::to_string(pa->quantization_bits) + "-bit"
-                                                 : storage_kind(ct, s.normalized);
-      if (pa->quantization_bits > 0)
-        s.storage.step = pa->quantization_range / (std::ldexp(1.0, pa->quantization_bits) - 1);
-    } else {
-      gltf::AccessorInfo info = gltf::resolve_accessor(a, acc_index);
-      s.count = info.count;
-      values = gltf::read_accessor(a, info);
-      s.storage.kind = storage_kind(ct, s.normalized);
-    }
-    if (s.normalized && ct != gltf::kFloat)
-      for (double& v : values) v = gltf::normalize_component(v, ct);
-    if (s.storage.step == 0)
-      s.storage.step = ct == gltf::kFloat ? float_step(max_abs(values)) : integer_step(ct, s.normalized);
-    s.storage.accessor = acc_index;
-    s.first = next_source;
-    next_source += s.count;
-    if (next_source > 0xFFFFFFFFull) throw InputError(file, place, "too many vertices");
-
-    Welder welder(doc.mesh.positions, s.count);
-    doc.welded_of_source.reserve(next_source);
-    for (std::size_t e = 0; e < s.count; ++e) doc.welded_of_source.push_back(welder.add(&values[3 * e]));
-    source_index[acc_index] = layout->sources.size();
-    layout->sources.push_back(s);
-  }
-
+  weld_positions(doc, a, by_accessor, *layout, draco_cache, source_index);
   // 4. Faces, in primitive order.
   for (const TrianglePrimitive& t : prims) {
-    const std::string place = gltf::prim_place(t.mesh, t.prim);
     const PositionSource& s = layout->sources[source_index[t.position]];
-    std::vector<std::uint32_t> idx;
-    if (t.draco_view >= 0) {
-      idx = draco_cache[t.draco_view].faces;
-      if (t.indices >= 0) {
-        const Json& acc = accessors[std::size_t(t.indices)];
-        if (gltf::uint_member(acc, "count", 0, file, gltf::place_of("accessor", std::size_t(t.indices))) != idx.size())
-          doc.warnings.push_back(file + ":" + place + ": the indices accessor count does not match the " +
-                                 std::to_string(idx.size() / 3) + " Draco faces");
-      }
-    } else if (t.indices >= 0) {
-      gltf::AccessorInfo info = gltf::resolve_accessor(a, std::size_t(t.indices));
-      const std::string iplace = gltf::place_of("accessor", info.index);
-      if (info.components != 1 || (info.component_type != gltf::kUnsignedByte &&
-                                   info.component_type != gltf::kUnsignedShort &&
-                                   info.component_type != gltf::kUnsignedInt))
-        throw InputError(file, iplace, "indices must be SCALAR unsigned byte, short or int");
-      std::vector<double> raw = gltf::read_accessor(a, info);
-      idx.resize(raw.size());
-      for (std::size_t k = 0; k < raw.size(); ++k) {
-        if (raw[k] >= double(s.count))
-          throw InputError(file, place,
-                           "index " + std::to_string(std::uint64_t(raw[k])) + " at position " + std::to_string(k) +
-                               " of accessor " + std::to_string(info.index) + " is out of range (POSITION accessor " +
-                               std::to_string(s.accessor) + " has " + std::to_string(s.count) + " elements)");
-        idx[k] = static_cast<std::uint32_t>(raw[k]);
-      }
-    } else {
-      idx.resize(s.count);
-      for (std::size_t k = 0; k < s.count; ++k) idx[k] = static_cast<std::uint32_t>(k);
-    }
-
-    std::size_t degenerate = 0, tris = 0;
-    auto emit = [&](std::uint32_t i0, std::uint32_t i1, std::uint32_t i2) {
-      const std::uint32_t w0 = doc.welded_of_source[s.first + i0], w1 = doc.welded_of_source[s.first + i1],
-                          w2 = doc.welded_of_source[s.first + i2];
-      ++tris;
-      if (w0 == w1 || w1 == w2 || w0 == w2) {
-        ++degenerate;
-        return;
-      }
-      doc.mesh.faces.insert(doc.mesh.faces.end(), {w0, w1, w2});
-    };
-    const std::size_t n = idx.size();
-    if (t.mode == 4 || t.draco_view >= 0) {
-      if (n % 3 != 0)
-        doc.warnings.push_back(file + ":" + place + ": " + std::to_string(n % 3) +
-                               " trailing indices that make no triangle are ignored");
-      doc.mesh.faces.reserve(doc.mesh.faces.size() + n);
-      for (std::size_t k = 0; k + 3 <= n; k += 3) emit(idx[k], idx[k + 1], idx[k + 2]);
-    } else if (t.mode == 5) {  // strip: odd triangles are flipped to keep the winding
-      for (std::size_t k = 0; k + 3 <= n; ++k)
-        if (k % 2 == 0)
-          emit(idx[k], idx[k + 1], idx[k + 2]);
-        else
-          emit(idx[k + 1], idx[k], idx[k + 2]);
-    } else {  // fan
-      for (std::size_t k = 1; k + 2 <= n; ++k) emit(idx[k], idx[k + 1], idx[0]);
-    }
-    if (degenerate)
-      doc.warnings.push_back(file + ":" + place + ": " + std::to_string(degenerate) + " of " + std::to_string(tris) +
-                             " triangles repeat a vertex after welding; they are left out of the mesh (the file "
-                             "keeps them)");
+    emit_faces(doc, t, s, primitive_indices(a, t, s, draco_cache, doc.warnings));
   }
   doc.layout = layout;
 }
+
+}  // namespace
+
+void read_gltf(Document& doc, const ReadOptions& options) {
+  try {
+    read_gltf_steps(doc, options);
+  } catch (const Json::exception& e) {  // a JSON value of a type the code did not check: still bad input
+    throw InputError(doc.name, "JSON", std::string("unexpected JSON value: ") + e.what());
+  }
+}
+
 
 // ================================================================================================
 // Writer
@@ -728,7 +781,7 @@ void embed_images(Json& json, const gltf::LoadContext& ctx, const std::string& f
       mime = prefix.substr(5, prefix.size() - 5 - 8);  // between "data:" and ";base64,"
     } else {
       std::string why;
-      if (!gltf::fetch(ctx, gltf::percent_decode(uri), data, why)) {
+      if (gltf::fetch(ctx, gltf::percent_decode(uri), data, why) != gltf::Fetch::ok) {
         out.warnings.push_back(file + ":" + place + ": image '" + uri + "' is not available (" + why +
                                "); the .glb refers to it by URI");
         continue;
@@ -773,7 +826,7 @@ void write_image_sidecars(const Json& json, const gltf::LoadContext& ctx, const 
     if (written.count(path)) continue;
     std::vector<std::uint8_t> data;
     std::string why;
-    if (!gltf::is_inside_path(path) || !gltf::fetch(ctx, path, data, why)) {
+    if (!gltf::is_inside_path(path) || gltf::fetch(ctx, path, data, why) != gltf::Fetch::ok) {
       out.warnings.push_back(file + ":" + place + ": image '" + uri + "' is not written beside the .gltf");
       continue;
     }

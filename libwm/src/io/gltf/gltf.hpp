@@ -71,8 +71,11 @@ struct Asset {
 
 // Where a .gltf's external files come from: `resources` first (a document restored from a
 // .wmc stream), else base_dir on disk, in which case the file is appended to *loaded (if given).
+// On disk a URI is read only if it resolves (symbolic links followed) to a regular file inside
+// resource_root (empty: base_dir); absolute paths are refused.
 struct LoadContext {
   std::string base_dir;
+  std::string resource_root;
   const std::vector<Resource>* resources = nullptr;
   std::vector<Resource>* loaded = nullptr;      // null: a file not in `resources` is an error
   std::vector<std::string>* warnings = nullptr;
@@ -85,8 +88,13 @@ struct LoadContext {
 Asset load_asset(const std::vector<std::uint8_t>& bytes, const std::string& name, const LoadContext& ctx);
 
 // The bytes of an external file (percent-decoded path): from ctx.resources, else from disk
-// (then recorded in ctx.loaded). Returns false, with the reason in `why`, if it cannot be had.
-bool fetch(const LoadContext& ctx, const std::string& path, std::vector<std::uint8_t>& out, std::string& why);
+// (then recorded in ctx.loaded). `byte_length` > 0: the file must have at least that many bytes,
+// and only those are read (the size is checked before reading). Returns ok, or missing or
+// refused (a path that is absolute, leaves the resource root, or names no regular file) with
+// the reason in `why`.
+enum class Fetch { ok, missing, refused };
+Fetch fetch(const LoadContext& ctx, const std::string& path, std::vector<std::uint8_t>& out, std::string& why,
+            std::uint64_t byte_length = 0);
 
 // GLB chunk types (glTF 2.0 §4.4.3).
 inline constexpr std::uint32_t kChunkJson = 0x4E4F534A, kChunkBin = 0x004E4942;

@@ -544,3 +544,67 @@ TEST_CASE("wm-attack: crop, reorder, subdivide, simplify, draco from the command
   CHECK(wmtest::run(t + " draco --position-bits 11 " + tmp + "/m.obj -o " + tmp + "/x.obj").status == 0);
   CHECK(wmtest::run(t + " draco --position-bits 31 " + tmp + "/m.obj -o " + tmp + "/x.obj").status == 2);
 }
+
+TEST_CASE("rewrite of a KHR_mesh_quantization asset: normalized UVs interpolated and quantized again to their type") {
+  // The Duck through gltf-transform quantize: normalized unsigned-short UVs, normalized short
+  // normals (6-byte elements: padded to 8 on output).
+  const std::string tmp = wmtest::temp_dir();
+  const std::string in = data_path("gltf-draco-testdata/Duck/glTF-Binary/Duck.glb");
+  const std::string quantized = tmp + "/q.glb";
+  const std::string gt = wmtest::source_dir() + "/node_modules/.bin/gltf-transform";
+  REQUIRE(wmtest::file_exists(gt));
+  REQUIRE(wmtest::run(wmtest::node_binary() + " '" + gt + "' quantize '" + in + "' '" + quantized + "'").status == 0);
+  const wm::Document d = wm::read_document_file(quantized);
+  auto uv_accessor = [](const wm::io::gltf::Asset& a) {
+    return a.json["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"].get<std::size_t>();
+  };
+  wm::io::gltf::LoadContext ctx;
+  ctx.resources = &d.resources;
+  const wm::io::gltf::Asset qa = wm::io::gltf::load_asset(d.bytes, quantized, ctx);
+  REQUIRE(qa.json["meshes"][0]["primitives"].size() == 1);
+  const auto qi = wm::io::gltf::resolve_accessor(qa, uv_accessor(qa));
+  REQUIRE(qi.normalized);
+  REQUIRE(qi.component_type != wm::io::gltf::kFloat);
+  std::vector<double> uv_in = wm::io::gltf::read_accessor(qa, qi);
+  for (double& x : uv_in) x = wm::io::gltf::normalize_component(x, qi.component_type);
+
+  const wm::Rewrite r = wm::topology_rewrite(d, d.mesh.positions, wm::SubdivideOptions{1});
+  const std::string out = save(tmp, "o.glb", wm::rewrite_document(d, r));
+  CHECK(validator_errors({out})[out] == 0);
+  const wm::Document o = wm::read_document_file(out);
+  const wm::io::gltf::Asset oa = wm::io::gltf::load_asset(o.bytes, out, ctx);
+  const auto oi = wm::io::gltf::resolve_accessor(oa, uv_accessor(oa));
+  CHECK(oi.component_type == qi.component_type);  // still quantized, same type
+  CHECK(oi.normalized);
+  REQUIRE(oi.count == r.num_vertices());
+  std::vector<double> uv_out = wm::io::gltf::read_accessor(oa, oi);
+  // Against an independent float interpolation of the input's UVs with the rewrite's weights.
+  double worst = 0;
+  for (std::size_t v = 0; v < r.num_vertices(); ++v)
+    for (std::size_t c = 0; c < 2; ++c) {
+      double expected = 0;
+      for (std::size_t k = r.offsets[v]; k < r.offsets[v + 1]; ++k) expected += r.weights[k] * uv_in[2 * r.sources[k] + c];
+      worst = std::max(worst, std::fabs(wm::io::gltf::normalize_component(uv_out[2 * v + c], oi.component_type) - expected));
+    }
+  const double step = wm::io::gltf::normalize_component(1.0, qi.component_type);
+  MESSAGE("max UV error after midpoint subdivision: " << worst << " (" << worst / step << " quantization steps)");
+  CHECK(worst <= 0.5 * step + 1e-12);
+  // Normals: still normalized shorts, unit length within the quantization.
+  auto normal_of = [](const wm::io::gltf::Asset& a) {
+    return wm::io::gltf::resolve_accessor(a, a.json["meshes"][0]["primitives"][0]["attributes"]["NORMAL"].get<std::size_t>());
+  };
+  const auto ni = normal_of(qa), no = normal_of(oa);
+  CHECK(no.component_type == ni.component_type);
+  CHECK(no.normalized == ni.normalized);
+  std::vector<double> n = wm::io::gltf::read_accessor(oa, no);
+  double worst_length = 0;
+  for (std::size_t v = 0; 3 * v < n.size(); ++v) {
+    double len = 0;
+    for (std::size_t c = 0; c < 3; ++c) len += std::pow(wm::io::gltf::normalize_component(n[3 * v + c], no.component_type), 2);
+    worst_length = std::max(worst_length, std::fabs(std::sqrt(len) - 1));
+  }
+  CHECK(worst_length < 1e-3);
+  const std::size_t before = wmtest::read_bytes(quantized).size(), after = wmtest::read_bytes(out).size();
+  MESSAGE("quantized Duck: " << before << " bytes, after one midpoint subdivision " << after << " bytes (×"
+                             << double(after) / double(before) << ")");
+}

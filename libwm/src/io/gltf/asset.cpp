@@ -420,14 +420,19 @@ std::string base64_encode(const std::uint8_t* data, std::size_t size) {
   return out;
 }
 
-Asset load_asset(const std::vector<std::uint8_t>& bytes, const std::string& name, const LoadContext& ctx) {
-  Asset a;
-  a.name = name;
-  std::size_t json_begin = 0, json_end = bytes.size();
-  std::size_t bin_begin = 0, bin_size = 0;
+// The parts of the file: the JSON text, and for a GLB its binary chunk (glTF 2.0 §4.4).
+struct Chunks {
+  bool glb = false;
+  std::size_t json_begin = 0, json_end = 0;
   bool has_bin = false;
+  std::size_t bin_begin = 0, bin_size = 0;
+};
+
+Chunks split_container(const std::vector<std::uint8_t>& bytes, const std::string& name, const LoadContext& ctx) {
+  Chunks c;
+  c.json_end = bytes.size();
   if (bytes.size() >= 4 && std::memcmp(bytes.data(), "glTF", 4) == 0) {
-    a.glb = true;
+    c.glb = true;
     if (bytes.size() < 12) throw InputError(name, at_byte(bytes.size()), "truncated GLB header (12 bytes needed)");
     const std::uint32_t version = load_u32(&bytes[4]), length = load_u32(&bytes[8]);
     if (version != 2)
@@ -450,20 +455,31 @@ Asset load_asset(const std::vector<std::uint8_t>& bytes, const std::string& name
                              " bytes runs past the end of the data (" + std::to_string(length) + " bytes)");
       if (chunk == 0) {
         if (ctype != kChunkJson) throw InputError(name, at_byte(pos + 4), "the first GLB chunk is not JSON");
-        json_begin = pos + 8;
-        json_end = pos + 8 + clen;
+        c.json_begin = pos + 8;
+        c.json_end = pos + 8 + clen;
       } else if (chunk == 1 && ctype == kChunkBin) {
-        has_bin = true;
-        bin_begin = pos + 8;
-        bin_size = clen;
+        c.has_bin = true;
+        c.bin_begin = pos + 8;
+        c.bin_size = clen;
       }  // other chunk types are ignored (glTF 2.0 §4.4.3.3)
       pos += 8 + clen;
       ++chunk;
     }
     if (chunk == 0) throw InputError(name, at_byte(12), "the GLB file has no JSON chunk");
     // GLB pads the JSON chunk with spaces; some writers pad with NULs.
-    while (json_end > json_begin && (bytes[json_end - 1] == 0 || bytes[json_end - 1] == ' ')) --json_end;
+    while (c.json_end > c.json_begin && (bytes[c.json_end - 1] == 0 || bytes[c.json_end - 1] == ' ')) --c.json_end;
   }
+  return c;
+}
+
+Asset load_asset(const std::vector<std::uint8_t>& bytes, const std::string& name, const LoadContext& ctx) {
+  Asset a;
+  a.name = name;
+  const Chunks chunks = split_container(bytes, name, ctx);
+  a.glb = chunks.glb;
+  const std::size_t json_begin = chunks.json_begin, json_end = chunks.json_end;
+  const bool has_bin = chunks.has_bin;
+  const std::size_t bin_begin = chunks.bin_begin, bin_size = chunks.bin_size;
   check_nesting(bytes, json_begin, json_end, name);
   try {
     a.json = Json::parse(bytes.begin() + std::ptrdiff_t(json_begin), bytes.begin() + std::ptrdiff_t(json_end));

@@ -225,6 +225,18 @@ void put_int(std::vector<std::uint8_t>& o, double x, int t) {
 
 bool starts_with(const std::string& s, const char* p) { return s.rfind(p, 0) == 0; }
 
+// The integer of normalized type t nearest to value v (glTF 2.0 §3.11, the inverse of
+// normalize_component), clamped to the type's range.
+double quantize_normalized(double v, int t) {
+  switch (t) {
+    case gltf::kByte: return std::round(std::clamp(v, -1.0, 1.0) * 127.0);
+    case gltf::kUnsignedByte: return std::round(std::clamp(v, 0.0, 1.0) * 255.0);
+    case gltf::kShort: return std::round(std::clamp(v, -1.0, 1.0) * 32767.0);
+    case gltf::kUnsignedShort: return std::round(std::clamp(v, 0.0, 1.0) * 65535.0);
+    default: return v;
+  }
+}
+
 }  // namespace
 
 std::vector<std::uint32_t> gltf_source_faces(const Document& doc) {
@@ -336,6 +348,7 @@ Output rewrite_gltf(const Document& doc, const Rewrite& r, const WriteOptions& o
         const std::size_t acc_index = it.value().get<std::size_t>();
         if (acc_index >= json["accessors"].size()) throw InputError(file, place, "attribute " + name + " does not exist");
         std::vector<std::uint8_t> bytes;
+        std::size_t stride = 0;  // set when elements are padded to 4 bytes
         Json acc = Json::object();
         if (name == "POSITION" && !target) {
           double lo[3], hi[3];
@@ -360,7 +373,11 @@ Output rewrite_gltf(const Document& doc, const Rewrite& r, const WriteOptions& o
           const bool integer = old.component_type != gltf::kFloat && !old.normalized;
           const bool copy = integer || starts_with(name, "JOINTS_") || starts_with(name, "WEIGHTS_");
           const bool keep_type = starts_with(name, "JOINTS_") && integer;
+          // Normalized integers (KHR_mesh_quantization UVs, normals, colours) are interpolated as
+          // the values they stand for, then quantized again to their own type.
+          const bool requantize = !copy && old.normalized && old.component_type != gltf::kFloat;
           std::vector<double> val(nc);
+          stride = 0;
           std::vector<double> lo(nc, 0), hi(nc, 0);
           for (std::size_t i = 0; i < nv; ++i) {
             const std::uint32_t v = verts[i];
@@ -385,15 +402,20 @@ Output rewrite_gltf(const Document& doc, const Rewrite& r, const WriteOptions& o
                 if (name == "TANGENT" && nc == 4) val[3] = old.v[dominant(v) * nc + 3];
               }
             }
+            const std::size_t element_start = bytes.size();
             for (std::size_t c = 0; c < nc; ++c) {
-              if (keep_type) put_int(bytes, val[c], old.component_type);
+              const double q = requantize ? quantize_normalized(val[c], old.component_type) : val[c];
+              if (keep_type || requantize) put_int(bytes, q, old.component_type);
               else put_f32(bytes, val[c], file, aplace);
-              const double x = keep_type ? val[c] : double(static_cast<float>(val[c]));
+              const double x = keep_type || requantize ? q : double(static_cast<float>(val[c]));
               if (i == 0 || x < lo[c]) lo[c] = x;
               if (i == 0 || x > hi[c]) hi[c] = x;
             }
+            while ((bytes.size() - element_start) % 4) bytes.push_back(0);  // vertex attributes: 4-byte aligned elements
+            if (i == 0) stride = bytes.size();
           }
-          acc["componentType"] = keep_type ? old.component_type : gltf::kFloat;
+          acc["componentType"] = keep_type || requantize ? old.component_type : gltf::kFloat;
+          if (requantize) acc["normalized"] = true;
           acc["count"] = nv;
           acc["type"] = old.type;
           if (name == "POSITION") {  // a morph target's displacements: min/max are required
@@ -404,6 +426,9 @@ Output rewrite_gltf(const Document& doc, const Rewrite& r, const WriteOptions& o
         // Element sizes are multiples of 4 except small JOINTS, which are VEC4 (4 or 8 bytes).
         Json a2 = Json::object();
         a2["bufferView"] = add_view(bytes, 34962);
+        const std::size_t element = std::size_t(components_of(acc["type"].get<std::string>())) *
+                                    gltf::component_size(acc["componentType"].get<int>());
+        if (stride > element) json["bufferViews"].back()["byteStride"] = stride;
         for (auto jt = acc.begin(); jt != acc.end(); ++jt) a2[jt.key()] = jt.value();
         fresh[name] = add_accessor(a2);
       }

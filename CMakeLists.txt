@@ -19,6 +19,7 @@ find_package(TBB REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(draco REQUIRED)
+find_package(meshoptimizer REQUIRED)    # EXT_meshopt_compression (Debian libmeshoptimizer-dev)
 find_package(OpenMesh REQUIRED)
 find_package(Boost 1.74 REQUIRED)          # header-only parts: Boost.Math erfc_inv
 find_package(PkgConfig REQUIRED)
@@ -56,6 +57,7 @@ add_library(wm
   libwm/src/io/gltf/gltf.cpp
   libwm/src/io/gltf/asset.cpp
   libwm/src/io/gltf/draco.cpp
+  libwm/src/io/gltf/meshopt.cpp
   libwm/src/io/gltf/rewrite.cpp
   libwm/src/io/wmc.cpp
   # method: the paper (pose, hierarchy, wavelet, keyed map, embedding, detection)
@@ -93,7 +95,8 @@ target_compile_definitions(wm PRIVATE WM_VERSION="${PROJECT_VERSION}")
 # Third-party headers are SYSTEM so that our -Werror does not judge them.
 target_include_directories(wm SYSTEM PRIVATE ${OpenMesh_INCLUDE_DIRS} /usr/include/draco)
 target_link_libraries(wm
-  PRIVATE Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json draco::draco PkgConfig::SODIUM Boost::headers)
+  PRIVATE Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json draco::draco meshoptimizer::meshoptimizer
+          PkgConfig::SODIUM Boost::headers)
 target_link_libraries(wm PRIVATE OpenMeshCore OpenMeshTools)  # simplify, Loop (attack/simplify.cpp, attack/loop.cpp)
 
 # ---- tools ---------------------------------------------------------------
@@ -172,6 +175,7 @@ if(WM_BUILD_TESTS)
   wm_add_test(test_mesh)
   wm_add_test(test_io_formats)
   wm_add_test(test_io_gltf)
+  target_link_libraries(test_io_gltf PRIVATE meshoptimizer::meshoptimizer)  # builds meshopt test data
   wm_add_test(test_wmc)
   wm_add_test(test_normalize)
   wm_add_test(test_watermark)
@@ -201,6 +205,7 @@ if(WM_BUILD_TESTS)
   add_dependencies(test_compare wm-attack wm-compare)
   add_dependencies(test_rewrite wm-attack)
   add_dependencies(test_tools ${WM_TOOLS} wm_tool_docs)  # it runs the programs, reads the pages
+  add_dependencies(test_io_gltf wm-embed wm-detect)  # the EXT_meshopt_compression cases mark and detect
   add_dependencies(test_bulk ${WM_TOOLS})  # it runs the programs and the npm glTF tools
   target_link_libraries(test_tools PRIVATE draco::draco)  # it makes a Draco file
   target_include_directories(test_tools SYSTEM PRIVATE /usr/include/draco)

@@ -17,7 +17,7 @@ esac
 packages=(
   build-essential cmake pkg-config
   libeigen3-dev libtbb-dev libcli11-dev nlohmann-json3-dev libtinygltf-dev
-  libdraco-dev libopenmesh-dev libboost-math-dev libsodium-dev doctest-dev
+  libdraco-dev libmeshoptimizer-dev libopenmesh-dev libboost-math-dev libsodium-dev doctest-dev
 )
 if ((tests)); then
   # python3 (scripts/function_lengths.py); a one-node Slurm cluster on localhost for the cluster

@@ -177,35 +177,12 @@ std::pair<const std::uint8_t*, std::size_t> view_bytes(const Asset& a, std::size
   return {a.buffers[b].bytes.data() + off, std::size_t(len)};
 }
 
-void reject_unsupported(const Asset& a) {
-  for (const char* key : {"extensionsUsed", "extensionsRequired"}) {
-    const Json& list = gltf::array_member(a.json, key, a.name);
-    for (const Json& e : list)
-      if (e.is_string() && e.get<std::string>() == "EXT_meshopt_compression")
-        throw InputError(a.name, key, "EXT_meshopt_compression is not supported (decompress the file first)");
-  }
-}
-
-}  // namespace
-
-void read_gltf(Document& doc, const ReadOptions& options) {
-  const std::string& file = doc.name;
-  std::vector<Resource> loaded;
-  gltf::LoadContext ctx;
-  ctx.base_dir = options.base_dir;
-  ctx.resources = &doc.resources;
-  ctx.loaded = &loaded;
-  ctx.warnings = &doc.warnings;
-  ctx.load_images = true;
-  Asset a = gltf::load_asset(doc.bytes, file, ctx);
-  for (Resource& r : loaded) doc.resources.push_back(std::move(r));
-  reject_unsupported(a);
-
+// Step 1: the triangle primitives of every mesh (points and lines are passed through).
+std::vector<TrianglePrimitive> triangle_primitives(const Asset& a) {
+  const std::string& file = a.name;
   const Json& accessors = gltf::array_member(a.json, "accessors", file);
   const Json& views = gltf::array_member(a.json, "bufferViews", file);
   const Json& meshes = gltf::array_member(a.json, "meshes", file);
-
-  // 1. The triangle primitives.
   std::vector<TrianglePrimitive> prims;
   for (std::size_t m = 0; m < meshes.size(); ++m) {
     const Json& mesh = gltf::object_at(meshes, m, file, gltf::place_of("mesh", m));
@@ -237,8 +214,12 @@ void read_gltf(Document& doc, const ReadOptions& options) {
       prims.push_back(t);
     }
   }
+  return prims;
+}
 
-  // 2. The distinct POSITION accessors, in index order.
+// Step 2: the distinct POSITION accessors, in index order, each with its Draco payload if any.
+std::map<std::size_t, PositionSource> position_accessors(const Asset& a, const std::vector<TrianglePrimitive>& prims) {
+  const std::string& file = a.name;
   std::map<std::size_t, PositionSource> by_accessor;
   std::map<long, std::size_t> accessor_of_draco_view;
   for (const TrianglePrimitive& t : prims) {
@@ -261,150 +242,212 @@ void read_gltf(Document& doc, const ReadOptions& options) {
                            " is shared with a primitive that is compressed differently (Draco)");
     }
   }
+  return by_accessor;
+}
 
+// The Draco payload of bufferView v, decoded once.
+const gltf::DracoData& draco_payload(const Asset& a, long v, std::uint32_t values_of, std::map<long, gltf::DracoData>& cache) {
+  auto it = cache.find(v);
+  if (it == cache.end()) {
+    auto [data, size] = view_bytes(a, std::size_t(v), a.name);
+    it = cache.emplace(v, gltf::decode_draco(data, size, int(values_of), a.name, gltf::place_of("bufferView", std::size_t(v))))
+             .first;
+  }
+  return it->second;
+}
+
+// The positions of a Draco POSITION accessor, and their storage.
+std::vector<double> draco_positions(const Asset& a, PositionSource& s, std::map<long, gltf::DracoData>& cache,
+                                    std::vector<std::string>& warnings) {
+  const std::string& file = a.name;
+  const std::string place = gltf::place_of("accessor", s.accessor);
+  const Json& acc = gltf::array_member(a.json, "accessors", file)[s.accessor];
+  const gltf::DracoData& d = draco_payload(a, s.draco_view, s.draco_id, cache);
+  const gltf::DracoAttribute* pa = nullptr;
+  for (const auto& at : d.attributes)
+    if (at.unique_id == s.draco_id) pa = &at;
+  if (!pa || pa->components != 3 || pa->values.size() != 3 * d.num_points)
+    throw InputError(file, gltf::place_of("bufferView", std::size_t(s.draco_view)),
+                     "the Draco data has no 3-component attribute with id " + std::to_string(s.draco_id) +
+                         " for POSITION");
+  const std::uint64_t count = gltf::required_uint(acc, "count", file, place);
+  if (count != d.num_points)
+    throw InputError(file, place, "count " + std::to_string(count) + " does not match the " +
+                                      std::to_string(d.num_points) + " points of the Draco data in bufferView " +
+                                      std::to_string(s.draco_view));
+  if (s.component_type == gltf::kFloat && pa->data_type != 9 /* DT_FLOAT32 */)
+    throw InputError(file, place, "a float POSITION accessor over integer Draco data is not supported");
+  if (gltf::member(acc, "bufferView"))
+    warnings.push_back(file + ":" + place +
+                       ": the uncompressed fallback of this Draco POSITION accessor is not updated on write");
+  s.count = d.num_points;
+  s.draco_data_type = pa->data_type;
+  s.storage.kind = pa->quantization_bits > 0 ? "draco " + std::to_string(pa->quantization_bits) + "-bit"
+                                             : storage_kind(s.component_type, s.normalized);
+  if (pa->quantization_bits > 0) s.storage.step = pa->quantization_range / (std::ldexp(1.0, pa->quantization_bits) - 1);
+  return pa->values;
+}
+
+// Step 3a: the values of one POSITION accessor (dequantized); fills s's count and storage.
+std::vector<double> position_values(const Asset& a, PositionSource& s, std::map<long, gltf::DracoData>& cache,
+                                    std::vector<std::string>& warnings) {
+  const std::string& file = a.name;
+  const std::string place = gltf::place_of("accessor", s.accessor);
+  const Json& acc = gltf::object_at(gltf::array_member(a.json, "accessors", file), s.accessor, file, place);
+  if (gltf::string_member(acc, "type", file, place) != "VEC3")
+    throw InputError(file, place, "a POSITION accessor must be of type VEC3");
+  s.component_type = int(std::min<std::uint64_t>(gltf::required_uint(acc, "componentType", file, place), 1u << 20));
+  if (const Json* n = gltf::member(acc, "normalized")) s.normalized = n->is_boolean() && n->get<bool>();
+  const int ct = s.component_type;
+  if (ct != gltf::kFloat && ct != gltf::kByte && ct != gltf::kUnsignedByte && ct != gltf::kShort &&
+      ct != gltf::kUnsignedShort)
+    throw InputError(file, place, "POSITION componentType " + std::to_string(ct) +
+                                      " is neither float nor a KHR_mesh_quantization integer type");
+  std::vector<double> values;
+  if (s.draco_view >= 0) {
+    values = draco_positions(a, s, cache, warnings);
+  } else {
+    gltf::AccessorInfo info = gltf::resolve_accessor(a, s.accessor);
+    s.count = info.count;
+    values = gltf::read_accessor(a, info);
+    s.storage.kind = storage_kind(ct, s.normalized);
+  }
+  if (s.normalized && ct != gltf::kFloat)
+    for (double& v : values) v = gltf::normalize_component(v, ct);
+  if (s.storage.step == 0) s.storage.step = ct == gltf::kFloat ? float_step(max_abs(values)) : integer_step(ct, s.normalized);
+  s.storage.accessor = s.accessor;
+  return values;
+}
+
+// Step 3: positions, welded per accessor, into doc.mesh; the sources into the layout.
+void weld_positions(Document& doc, const Asset& a, std::map<std::size_t, PositionSource>& by_accessor,
+                    GltfLayout& layout, std::map<long, gltf::DracoData>& cache,
+                    std::map<std::size_t, std::size_t>& source_index) {
+  std::size_t next_source = 0;
+  for (auto& [acc_index, s] : by_accessor) {
+    const std::vector<double> values = position_values(a, s, cache, doc.warnings);
+    s.first = next_source;
+    next_source += s.count;
+    if (next_source > 0xFFFFFFFFull) throw InputError(doc.name, gltf::place_of("accessor", acc_index), "too many vertices");
+    Welder welder(doc.mesh.positions, s.count);
+    doc.welded_of_source.reserve(next_source);
+    for (std::size_t e = 0; e < s.count; ++e) doc.welded_of_source.push_back(welder.add(&values[3 * e]));
+    source_index[acc_index] = layout.sources.size();
+    layout.sources.push_back(s);
+  }
+}
+
+// Step 4a: the corner indices of one primitive (Draco faces, its indices accessor, or 0..n-1).
+std::vector<std::uint32_t> primitive_indices(const Asset& a, const TrianglePrimitive& t, const PositionSource& s,
+                                             std::map<long, gltf::DracoData>& cache, std::vector<std::string>& warnings) {
+  const std::string& file = a.name;
+  const std::string place = gltf::prim_place(t.mesh, t.prim);
+  std::vector<std::uint32_t> idx;
+  if (t.draco_view >= 0) {
+    idx = draco_payload(a, t.draco_view, s.draco_id, cache).faces;
+    if (t.indices >= 0) {
+      const Json& acc = gltf::array_member(a.json, "accessors", file)[std::size_t(t.indices)];
+      if (gltf::uint_member(acc, "count", 0, file, gltf::place_of("accessor", std::size_t(t.indices))) != idx.size())
+        warnings.push_back(file + ":" + place + ": the indices accessor count does not match the " +
+                           std::to_string(idx.size() / 3) + " Draco faces");
+    }
+  } else if (t.indices >= 0) {
+    gltf::AccessorInfo info = gltf::resolve_accessor(a, std::size_t(t.indices));
+    const std::string iplace = gltf::place_of("accessor", info.index);
+    if (info.components != 1 || (info.component_type != gltf::kUnsignedByte &&
+                                 info.component_type != gltf::kUnsignedShort &&
+                                 info.component_type != gltf::kUnsignedInt))
+      throw InputError(file, iplace, "indices must be SCALAR unsigned byte, short or int");
+    std::vector<double> raw = gltf::read_accessor(a, info);
+    idx.resize(raw.size());
+    for (std::size_t k = 0; k < raw.size(); ++k) {
+      if (raw[k] >= double(s.count))
+        throw InputError(file, place,
+                         "index " + std::to_string(std::uint64_t(raw[k])) + " at position " + std::to_string(k) +
+                             " of accessor " + std::to_string(info.index) + " is out of range (POSITION accessor " +
+                             std::to_string(s.accessor) + " has " + std::to_string(s.count) + " elements)");
+      idx[k] = static_cast<std::uint32_t>(raw[k]);
+    }
+  } else {
+    idx.resize(s.count);
+    for (std::size_t k = 0; k < s.count; ++k) idx[k] = static_cast<std::uint32_t>(k);
+  }
+  return idx;
+}
+
+// Step 4: the faces of one primitive, triangles that repeat a welded vertex left out.
+void emit_faces(Document& doc, const TrianglePrimitive& t, const PositionSource& s, const std::vector<std::uint32_t>& idx) {
+  const std::string place = gltf::prim_place(t.mesh, t.prim);
+  std::size_t degenerate = 0, tris = 0;
+  auto emit = [&](std::uint32_t i0, std::uint32_t i1, std::uint32_t i2) {
+    const std::uint32_t w0 = doc.welded_of_source[s.first + i0], w1 = doc.welded_of_source[s.first + i1],
+                        w2 = doc.welded_of_source[s.first + i2];
+    ++tris;
+    if (w0 == w1 || w1 == w2 || w0 == w2) {
+      ++degenerate;
+      return;
+    }
+    doc.mesh.faces.insert(doc.mesh.faces.end(), {w0, w1, w2});  // geometric growth: linear in all primitives
+  };
+  const std::size_t n = idx.size();
+  if (t.mode == 4 || t.draco_view >= 0) {
+    if (n % 3 != 0)
+      doc.warnings.push_back(doc.name + ":" + place + ": " + std::to_string(n % 3) +
+                             " trailing indices that make no triangle are ignored");
+    for (std::size_t k = 0; k + 3 <= n; k += 3) emit(idx[k], idx[k + 1], idx[k + 2]);
+  } else if (t.mode == 5) {  // strip: odd triangles are flipped to keep the winding
+    for (std::size_t k = 0; k + 3 <= n; ++k)
+      if (k % 2 == 0)
+        emit(idx[k], idx[k + 1], idx[k + 2]);
+      else
+        emit(idx[k + 1], idx[k], idx[k + 2]);
+  } else {  // fan
+    for (std::size_t k = 1; k + 2 <= n; ++k) emit(idx[k], idx[k + 1], idx[0]);
+  }
+  if (degenerate)
+    doc.warnings.push_back(doc.name + ":" + place + ": " + std::to_string(degenerate) + " of " + std::to_string(tris) +
+                           " triangles repeat a vertex after welding; they are left out of the mesh (the file "
+                           "keeps them)");
+}
+
+void read_gltf_steps(Document& doc, const ReadOptions& options) {
+  // 0. The container, the JSON, every buffer (decoded where compressed) and image.
+  std::vector<Resource> loaded;
+  gltf::LoadContext ctx;
+  ctx.base_dir = options.base_dir;
+  ctx.resource_root = options.resource_root;
+  ctx.resources = &doc.resources;
+  ctx.loaded = &loaded;
+  ctx.warnings = &doc.warnings;
+  ctx.load_images = true;
+  Asset a = gltf::load_asset(doc.bytes, doc.name, ctx);
+  for (Resource& r : loaded) doc.resources.push_back(std::move(r));
+  // 1.-2. The triangle primitives and their POSITION accessors.
+  const std::vector<TrianglePrimitive> prims = triangle_primitives(a);
+  std::map<std::size_t, PositionSource> by_accessor = position_accessors(a, prims);
   // 3. Positions, welded per accessor.
   auto layout = std::make_shared<GltfLayout>();
   std::map<long, gltf::DracoData> draco_cache;
   std::map<std::size_t, std::size_t> source_index;  // accessor -> index in layout->sources
-  std::size_t next_source = 0;
-  std::vector<double> values;
-  for (auto& [acc_index, s] : by_accessor) {
-    const std::string place = gltf::place_of("accessor", acc_index);
-    const Json& acc = gltf::object_at(accessors, acc_index, file, place);
-    if (gltf::string_member(acc, "type", file, place) != "VEC3")
-      throw InputError(file, place, "a POSITION accessor must be of type VEC3");
-    s.component_type = int(std::min<std::uint64_t>(gltf::required_uint(acc, "componentType", file, place), 1u << 20));
-    if (const Json* n = gltf::member(acc, "normalized")) s.normalized = n->is_boolean() && n->get<bool>();
-    const int ct = s.component_type;
-    if (ct != gltf::kFloat && ct != gltf::kByte && ct != gltf::kUnsignedByte && ct != gltf::kShort &&
-        ct != gltf::kUnsignedShort)
-      throw InputError(file, place, "POSITION componentType " + std::to_string(ct) +
-                                        " is neither float nor a KHR_mesh_quantization integer type");
-    if (s.draco_view >= 0) {
-      auto it = draco_cache.find(s.draco_view);
-      if (it == draco_cache.end()) {
-        auto [data, size] = view_bytes(a, std::size_t(s.draco_view), file);
-        it = draco_cache
-                 .emplace(s.draco_view, gltf::decode_draco(data, size, int(s.draco_id), file,
-                                                           gltf::place_of("bufferView", std::size_t(s.draco_view))))
-                 .first;
-      }
-      const gltf::DracoData& d = it->second;
-      const gltf::DracoAttribute* pa = nullptr;
-      for (const auto& at : d.attributes)
-        if (at.unique_id == s.draco_id) pa = &at;
-      if (!pa || pa->components != 3 || pa->values.size() != 3 * d.num_points)
-        throw InputError(file, gltf::place_of("bufferView", std::size_t(s.draco_view)),
-                         "the Draco data has no 3-component attribute with id " + std::to_string(s.draco_id) +
-                             " for POSITION");
-      const std::uint64_t count = gltf::required_uint(acc, "count", file, place);
-      if (count != d.num_points)
-        throw InputError(file, place, "count " + std::to_string(count) + " does not match the " +
-                                          std::to_string(d.num_points) + " points of the Draco data in bufferView " +
-                                          std::to_string(s.draco_view));
-      if (ct == gltf::kFloat && pa->data_type != 9 /* DT_FLOAT32 */)
-        throw InputError(file, place, "a float POSITION accessor over integer Draco data is not supported");
-      if (gltf::member(acc, "bufferView"))
-        doc.warnings.push_back(file + ":" + place +
-                               ": the uncompressed fallback of this Draco POSITION accessor is not updated on write");
-      s.count = d.num_points;
-      s.draco_data_type = pa->data_type;
-      values = pa->values;
-      s.storage.kind = pa->quantization_bits > 0 ? "draco " + std::to_string(pa->quantization_bits) + "-bit"
-                                                 : storage_kind(ct, s.normalized);
-      if (pa->quantization_bits > 0)
-        s.storage.step = pa->quantization_range / (std::ldexp(1.0, pa->quantization_bits) - 1);
-    } else {
-      gltf::AccessorInfo info = gltf::resolve_accessor(a, acc_index);
-      s.count = info.count;
-      values = gltf::read_accessor(a, info);
-      s.storage.kind = storage_kind(ct, s.normalized);
-    }
-    if (s.normalized && ct != gltf::kFloat)
-      for (double& v : values) v = gltf::normalize_component(v, ct);
-    if (s.storage.step == 0)
-      s.storage.step = ct == gltf::kFloat ? float_step(max_abs(values)) : integer_step(ct, s.normalized);
-    s.storage.accessor = acc_index;
-    s.first = next_source;
-    next_source += s.count;
-    if (next_source > 0xFFFFFFFFull) throw InputError(file, place, "too many vertices");
-
-    Welder welder(doc.mesh.positions, s.count);
-    doc.welded_of_source.reserve(next_source);
-    for (std::size_t e = 0; e < s.count; ++e) doc.welded_of_source.push_back(welder.add(&values[3 * e]));
-    source_index[acc_index] = layout->sources.size();
-    layout->sources.push_back(s);
-  }
-
+  weld_positions(doc, a, by_accessor, *layout, draco_cache, source_index);
   // 4. Faces, in primitive order.
   for (const TrianglePrimitive& t : prims) {
-    const std::string place = gltf::prim_place(t.mesh, t.prim);
     const PositionSource& s = layout->sources[source_index[t.position]];
-    std::vector<std::uint32_t> idx;
-    if (t.draco_view >= 0) {
-      idx = draco_cache[t.draco_view].faces;
-      if (t.indices >= 0) {
-        const Json& acc = accessors[std::size_t(t.indices)];
-        if (gltf::uint_member(acc, "count", 0, file, gltf::place_of("accessor", std::size_t(t.indices))) != idx.size())
-          doc.warnings.push_back(file + ":" + place + ": the indices accessor count does not match the " +
-                                 std::to_string(idx.size() / 3) + " Draco faces");
-      }
-    } else if (t.indices >= 0) {
-      gltf::AccessorInfo info = gltf::resolve_accessor(a, std::size_t(t.indices));
-      const std::string iplace = gltf::place_of("accessor", info.index);
-      if (info.components != 1 || (info.component_type != gltf::kUnsignedByte &&
-                                   info.component_type != gltf::kUnsignedShort &&
-                                   info.component_type != gltf::kUnsignedInt))
-        throw InputError(file, iplace, "indices must be SCALAR unsigned byte, short or int");
-      std::vector<double> raw = gltf::read_accessor(a, info);
-      idx.resize(raw.size());
-      for (std::size_t k = 0; k < raw.size(); ++k) {
-        if (raw[k] >= double(s.count))
-          throw InputError(file, place,
-                           "index " + std::to_string(std::uint64_t(raw[k])) + " at position " + std::to_string(k) +
-                               " of accessor " + std::to_string(info.index) + " is out of range (POSITION accessor " +
-                               std::to_string(s.accessor) + " has " + std::to_string(s.count) + " elements)");
-        idx[k] = static_cast<std::uint32_t>(raw[k]);
-      }
-    } else {
-      idx.resize(s.count);
-      for (std::size_t k = 0; k < s.count; ++k) idx[k] = static_cast<std::uint32_t>(k);
-    }
-
-    std::size_t degenerate = 0, tris = 0;
-    auto emit = [&](std::uint32_t i0, std::uint32_t i1, std::uint32_t i2) {
-      const std::uint32_t w0 = doc.welded_of_source[s.first + i0], w1 = doc.welded_of_source[s.first + i1],
-                          w2 = doc.welded_of_source[s.first + i2];
-      ++tris;
-      if (w0 == w1 || w1 == w2 || w0 == w2) {
-        ++degenerate;
-        return;
-      }
-      doc.mesh.faces.insert(doc.mesh.faces.end(), {w0, w1, w2});
-    };
-    const std::size_t n = idx.size();
-    if (t.mode == 4 || t.draco_view >= 0) {
-      if (n % 3 != 0)
-        doc.warnings.push_back(file + ":" + place + ": " + std::to_string(n % 3) +
-                               " trailing indices that make no triangle are ignored");
-      doc.mesh.faces.reserve(doc.mesh.faces.size() + n);
-      for (std::size_t k = 0; k + 3 <= n; k += 3) emit(idx[k], idx[k + 1], idx[k + 2]);
-    } else if (t.mode == 5) {  // strip: odd triangles are flipped to keep the winding
-      for (std::size_t k = 0; k + 3 <= n; ++k)
-        if (k % 2 == 0)
-          emit(idx[k], idx[k + 1], idx[k + 2]);
-        else
-          emit(idx[k + 1], idx[k], idx[k + 2]);
-    } else {  // fan
-      for (std::size_t k = 1; k + 2 <= n; ++k) emit(idx[k], idx[k + 1], idx[0]);
-    }
-    if (degenerate)
-      doc.warnings.push_back(file + ":" + place + ": " + std::to_string(degenerate) + " of " + std::to_string(tris) +
-                             " triangles repeat a vertex after welding; they are left out of the mesh (the file "
-                             "keeps them)");
+    emit_faces(doc, t, s, primitive_indices(a, t, s, draco_cache, doc.warnings));
   }
   doc.layout = layout;
 }
+
+}  // namespace
+
+void read_gltf(Document& doc, const ReadOptions& options) {
+  try {
+    read_gltf_steps(doc, options);
+  } catch (const Json::exception& e) {  // a JSON value of a type the code did not check: still bad input
+    throw InputError(doc.name, "JSON", std::string("unexpected JSON value: ") + e.what());
+  }
+}
+
 
 // ================================================================================================
 // Writer
@@ -507,29 +550,54 @@ std::string short_number(double v) {
 
 void align4(std::vector<std::uint8_t>& v) { v.resize((v.size() + 3) & ~std::size_t(3), 0); }
 
-// Rebuilds buffer b from its bufferViews (in order of their old offsets), with `replaced`
-// substituting the bytes of some views; offsets are 4-byte aligned.
-void rebuild_buffer(Asset& a, Json& json, std::size_t b, const std::map<std::size_t, std::vector<std::uint8_t>>& replaced) {
+// A byte range of a buffer that the writer may replace: the data of bufferView `view`, or
+// (compressed) the range its EXT_meshopt_compression extension points to.
+struct RangeKey {
+  std::size_t view = 0;
+  bool compressed = false;
+  bool operator<(const RangeKey& o) const { return view != o.view ? view < o.view : compressed < o.compressed; }
+};
+using Replaced = std::map<std::size_t, std::map<RangeKey, std::vector<std::uint8_t>>>;  // buffer -> range -> bytes
+
+Json* meshopt_json(Json& bv) {
+  if (!bv.is_object() || !bv.contains("extensions") || !bv["extensions"].is_object()) return nullptr;
+  Json& ext = bv["extensions"];
+  return ext.contains("EXT_meshopt_compression") && ext["EXT_meshopt_compression"].is_object()
+             ? &ext["EXT_meshopt_compression"]
+             : nullptr;
+}
+
+// Rebuilds buffer b from the ranges that point into it (bufferViews and compressed ranges, in
+// order of their old offsets), with `replaced` substituting some; offsets are 4-byte aligned.
+void rebuild_buffer(Asset& a, Json& json, std::size_t b, const std::map<RangeKey, std::vector<std::uint8_t>>& replaced) {
   Json& views = json["bufferViews"];
-  std::vector<std::pair<std::uint64_t, std::size_t>> order;
-  for (std::size_t v = 0; v < views.size(); ++v)
+  struct Range {
+    std::uint64_t offset;
+    RangeKey key;
+    Json* obj;
+  };
+  std::vector<Range> order;
+  for (std::size_t v = 0; v < views.size(); ++v) {
     if (gltf::uint_member(views[v], "buffer", 0, a.name, "") == b)
-      order.emplace_back(gltf::uint_member(views[v], "byteOffset", 0, a.name, ""), v);
-  std::sort(order.begin(), order.end());
+      order.push_back({gltf::uint_member(views[v], "byteOffset", 0, a.name, ""), {v, false}, &views[v]});
+    if (Json* mo = meshopt_json(views[v]); mo && gltf::uint_member(*mo, "buffer", 0, a.name, "") == b)
+      order.push_back({gltf::uint_member(*mo, "byteOffset", 0, a.name, ""), {v, true}, mo});
+  }
+  std::stable_sort(order.begin(), order.end(), [](const Range& x, const Range& y) { return x.offset < y.offset; });
   const std::vector<std::uint8_t>& old = a.buffers[b].bytes;
   std::vector<std::uint8_t> fresh;
   fresh.reserve(old.size() + 64);
-  for (const auto& [off, v] : order) {
+  for (const Range& r : order) {
     align4(fresh);
-    const std::uint64_t len = gltf::uint_member(views[v], "byteLength", 0, a.name, "");
+    const std::uint64_t len = gltf::uint_member(*r.obj, "byteLength", 0, a.name, "");
     const std::size_t at = fresh.size();
-    auto r = replaced.find(v);
-    if (r != replaced.end())
-      fresh.insert(fresh.end(), r->second.begin(), r->second.end());
+    auto it = replaced.find(r.key);
+    if (it != replaced.end())
+      fresh.insert(fresh.end(), it->second.begin(), it->second.end());
     else
-      fresh.insert(fresh.end(), old.begin() + std::ptrdiff_t(off), old.begin() + std::ptrdiff_t(off + len));
-    gltf::set_uint(views[v], "byteOffset", at, 0);
-    views[v]["byteLength"] = fresh.size() - at;
+      fresh.insert(fresh.end(), old.begin() + std::ptrdiff_t(r.offset), old.begin() + std::ptrdiff_t(r.offset + len));
+    gltf::set_uint(*r.obj, "byteOffset", at, 0);
+    (*r.obj)["byteLength"] = fresh.size() - at;
   }
   a.buffers[b].bytes = std::move(fresh);
   json["buffers"][b]["byteLength"] = a.buffers[b].bytes.size();
@@ -544,194 +612,267 @@ std::string unique_uri(const std::string& wanted, const std::set<std::string>& t
   }
 }
 
-}  // namespace
+// The new positions of one accessor as raw component values (count × 3), range checked.
+std::vector<double> raw_positions(const Document& doc, const PositionSource& s, const std::vector<double>& positions) {
+  std::vector<double> raw(3 * s.count);
+  for (std::size_t e = 0; e < s.count; ++e)
+    for (std::size_t k = 0; k < 3; ++k) {
+      const double p = positions[3 * std::size_t(doc.welded_of_source[s.first + e]) + k];
+      if (!encode_component(p, s.component_type, s.normalized, raw[3 * e + k]))
+        throw OutputError(doc.name, gltf::place_of("accessor", s.accessor),
+                          "the new position of element " + std::to_string(e) + " cannot be stored as " +
+                              s.storage.kind + " (out of range or not finite)");
+    }
+  return raw;
+}
 
-Output write_gltf(const Document& doc, const std::vector<double>& positions, const WriteOptions& options) {
-  const std::string& file = doc.name;
-  const auto* layout = dynamic_cast<const GltfLayout*>(doc.layout.get());
-  if (!layout) throw Error(file, "", "internal: not a glTF document");
-  gltf::LoadContext ctx;
-  ctx.resources = &doc.resources;
-  Asset a = gltf::load_asset(doc.bytes, file, ctx);
-  Json& json = a.json;
-  Output out;
+// A Draco POSITION accessor: the payload re-encoded (in place if its size is unchanged).
+void patch_draco(Asset& a, const PositionSource& s, const std::vector<double>& raw, Replaced& replaced) {
+  const std::string& file = a.name;
+  const std::string vplace = gltf::place_of("bufferView", std::size_t(s.draco_view));
+  if (s.component_type == gltf::kFloat && s.draco_data_type != 9)
+    throw OutputError(file, vplace, "float positions over integer Draco data are not supported");
+  auto [data, size] = view_bytes(a, std::size_t(s.draco_view), file);
+  std::vector<double> decoded;
+  std::vector<std::uint8_t> bytes = gltf::encode_draco(data, size, s.draco_id, raw, decoded, file, vplace);
+  set_min_max(a.json["accessors"][s.accessor], decoded, s.component_type);
+  const Json& bv = a.json["bufferViews"][std::size_t(s.draco_view)];
+  const std::size_t b = std::size_t(gltf::uint_member(bv, "buffer", 0, file, vplace));
+  if (bytes.size() == size)
+    std::memcpy(const_cast<std::uint8_t*>(data), bytes.data(), size);  // data points into a.buffers
+  else
+    replaced[b][RangeKey{std::size_t(s.draco_view), false}] = std::move(bytes);
+}
 
-  // Source vertex s moves to P(s).
-  auto P = [&](std::size_t s, std::size_t k) { return positions[3 * std::size_t(doc.welded_of_source[s]) + k]; };
-  auto bad_position = [&](const PositionSource& s, std::size_t e) {
-    return OutputError(file, gltf::place_of("accessor", s.accessor),
-                       "the new position of element " + std::to_string(e) + " cannot be stored as " +
-                           s.storage.kind + " (out of range or not finite)");
-  };
-
-  std::map<std::size_t, std::map<std::size_t, std::vector<std::uint8_t>>> replaced;  // buffer -> view -> bytes
-  for (const PositionSource& s : layout->sources) {
-    Json& acc = json["accessors"][s.accessor];
-    std::vector<double> raw(3 * s.count);
+// A plain or sparse POSITION accessor: the new values where the old ones were.
+void patch_plain(Asset& a, const PositionSource& s, const std::vector<double>& raw) {
+  gltf::AccessorInfo info = gltf::resolve_accessor(a, s.accessor);
+  std::vector<std::uint32_t> sparse = gltf::sparse_indices(a, info);
+  std::vector<char> substituted(s.count, 0);
+  for (std::uint32_t e : sparse) substituted[e] = 1;
+  const std::size_t cs = gltf::component_size(s.component_type), es = info.element_size();
+  if (info.has_view()) {
+    std::uint8_t* base = a.buffers[std::size_t(info.buffer)].bytes.data() + info.offset;
     for (std::size_t e = 0; e < s.count; ++e)
-      for (std::size_t k = 0; k < 3; ++k)
-        if (!encode_component(P(s.first + e, k), s.component_type, s.normalized, raw[3 * e + k]))
-          throw bad_position(s, e);
-
-    if (s.draco_view >= 0) {
-      const std::string vplace = gltf::place_of("bufferView", std::size_t(s.draco_view));
-      if (s.component_type == gltf::kFloat && s.draco_data_type != 9)
-        throw OutputError(file, vplace, "float positions over integer Draco data are not supported");
-      auto [data, size] = view_bytes(a, std::size_t(s.draco_view), file);
-      std::vector<double> decoded;
-      std::vector<std::uint8_t> bytes = gltf::encode_draco(data, size, s.draco_id, raw, decoded, file, vplace);
-      set_min_max(acc, decoded, s.component_type);
-      const Json& bv = json["bufferViews"][std::size_t(s.draco_view)];
-      const std::size_t b = std::size_t(gltf::uint_member(bv, "buffer", 0, file, vplace));
-      if (bytes.size() == size) {
-        std::memcpy(const_cast<std::uint8_t*>(data), bytes.data(), size);  // data points into a.buffers
-      } else {
-        replaced[b][std::size_t(s.draco_view)] = std::move(bytes);
-      }
-      continue;
-    }
-
-    gltf::AccessorInfo info = gltf::resolve_accessor(a, s.accessor);
-    std::vector<std::uint32_t> sparse = gltf::sparse_indices(a, info);
-    std::vector<char> substituted(s.count, 0);
-    for (std::uint32_t e : sparse) substituted[e] = 1;
-    const std::size_t cs = gltf::component_size(s.component_type), es = info.element_size();
-    if (info.has_view()) {
-      std::uint8_t* base = a.buffers[std::size_t(info.buffer)].bytes.data() + info.offset;
-      for (std::size_t e = 0; e < s.count; ++e)
-        if (!substituted[e])
-          for (std::size_t k = 0; k < 3; ++k) store_component(base + e * info.stride + k * cs, s.component_type, raw[3 * e + k]);
-    } else {
-      for (std::size_t e = 0; e < s.count; ++e)
-        if (!substituted[e] && (raw[3 * e] != 0 || raw[3 * e + 1] != 0 || raw[3 * e + 2] != 0))
-          throw OutputError(file, gltf::place_of("accessor", s.accessor),
-                            "element " + std::to_string(e) +
-                                " is an implicit zero of a sparse accessor without bufferView; it cannot move");
-    }
-    if (!sparse.empty()) {
-      std::uint8_t* vals = a.buffers[std::size_t(info.sparse_value_buffer)].bytes.data() + info.sparse_value_offset;
-      for (std::size_t j = 0; j < sparse.size(); ++j)
-        for (std::size_t k = 0; k < 3; ++k)
-          store_component(vals + j * es + k * cs, s.component_type, raw[3 * std::size_t(sparse[j]) + k]);
-    }
-    set_min_max(acc, raw, s.component_type);
+      if (!substituted[e])
+        for (std::size_t k = 0; k < 3; ++k) store_component(base + e * info.stride + k * cs, s.component_type, raw[3 * e + k]);
+  } else {
+    for (std::size_t e = 0; e < s.count; ++e)
+      if (!substituted[e] && (raw[3 * e] != 0 || raw[3 * e + 1] != 0 || raw[3 * e + 2] != 0))
+        throw OutputError(a.name, gltf::place_of("accessor", s.accessor),
+                          "element " + std::to_string(e) +
+                              " is an implicit zero of a sparse accessor without bufferView; it cannot move");
   }
-  for (const auto& [b, views] : replaced) rebuild_buffer(a, json, b, views);
+  if (!sparse.empty()) {
+    std::uint8_t* vals = a.buffers[std::size_t(info.sparse_value_buffer)].bytes.data() + info.sparse_value_offset;
+    for (std::size_t j = 0; j < sparse.size(); ++j)
+      for (std::size_t k = 0; k < 3; ++k)
+        store_component(vals + j * es + k * cs, s.component_type, raw[3 * std::size_t(sparse[j]) + k]);
+  }
+  set_min_max(a.json["accessors"][s.accessor], raw, s.component_type);
+}
 
-  // A warning when the storage is too coarse for the change asked for.
+// The decoded bytes of every compressed view, before the positions change.
+std::vector<std::vector<std::uint8_t>> meshopt_snapshot(const Asset& a) {
+  std::vector<std::vector<std::uint8_t>> out;
+  for (const gltf::MeshoptView& m : a.meshopt) {
+    const std::uint8_t* p = a.buffers[m.target].bytes.data() + m.target_offset;
+    out.emplace_back(p, p + m.size());
+  }
+  return out;
+}
+
+// Every compressed view whose decoded bytes changed is compressed again with its own settings;
+// the others keep their compressed bytes exactly.
+void reencode_meshopt(Asset& a, const std::vector<std::vector<std::uint8_t>>& before, Replaced& replaced) {
+  for (std::size_t i = 0; i < a.meshopt.size(); ++i) {
+    const gltf::MeshoptView& m = a.meshopt[i];
+    const std::uint8_t* now = a.buffers[m.target].bytes.data() + m.target_offset;
+    if (m.size() == 0 || std::memcmp(now, before[i].data(), m.size()) == 0) continue;
+    std::vector<std::uint8_t> bytes = gltf::encode_meshopt(m, now, a.name);
+    if (bytes.size() == m.source_length)
+      std::memcpy(a.buffers[m.source].bytes.data() + m.source_offset, bytes.data(), bytes.size());
+    else
+      replaced[m.source][RangeKey{m.view, true}] = std::move(bytes);
+  }
+}
+
+// A warning when the storage is too coarse for the change asked for.
+void warn_if_coarse(const Document& doc, const GltfLayout& layout, const std::vector<double>& positions, Output& out) {
   double change = 0;
   for (std::size_t i = 0; i < positions.size(); ++i)
     change = std::max(change, std::fabs(positions[i] - doc.mesh.positions[i]));
   if (change > 0)
-    for (const PositionSource& s : layout->sources)
+    for (const PositionSource& s : layout.sources)
       if (s.storage.step > change / 4) {
-        out.warnings.push_back(file + ":accessor " + std::to_string(s.accessor) + ": positions are stored as " +
+        out.warnings.push_back(doc.name + ":accessor " + std::to_string(s.accessor) + ": positions are stored as " +
                                s.storage.kind + " with a step of " + short_number(s.storage.step) +
                                ", coarser than a quarter of the largest position change (" + short_number(change) +
                                "); part of the change is lost");
         break;
       }
+}
 
-  const Format target = options.format == Format::unknown ? doc.format : options.format;
-  if (!json.contains("buffers")) json["buffers"] = Json::array();  // removed again below if it stays empty
+// .glb: every buffer that has data merged into the binary chunk (a fallback buffer stays a
+// buffer without data, renumbered after it); bufferViews and compressed ranges re-pointed.
+std::vector<std::uint8_t> merge_buffers(Asset& a, Json& json) {
+  const std::string& file = a.name;
   Json& buffers_json = json["buffers"];
-  if (target == Format::glb) {
-    // One binary chunk: every buffer, then every image that has a URI.
-    std::vector<std::uint8_t> bin;
-    const bool only_bin = a.buffers.size() == 1 && a.buffers[0].kind == gltf::BufferKind::glb_bin;
-    if (only_bin) {
-      bin = std::move(a.buffers[0].bytes);
-    } else if (!a.buffers.empty()) {
-      std::vector<std::size_t> base(a.buffers.size());
-      for (std::size_t b = 0; b < a.buffers.size(); ++b) {
-        align4(bin);
-        base[b] = bin.size();
-        bin.insert(bin.end(), a.buffers[b].bytes.begin(), a.buffers[b].bytes.end());
-      }
-      if (json.contains("bufferViews"))
-        for (Json& bv : json["bufferViews"]) {
-          const std::size_t b = std::size_t(gltf::uint_member(bv, "buffer", 0, file, ""));
-          gltf::set_uint(bv, "byteOffset", gltf::uint_member(bv, "byteOffset", 0, file, "") + base[b], 0);
-          bv["buffer"] = 0;
-        }
-      Json first = buffers_json[0];
-      first.erase("uri");
-      buffers_json = Json::array({first});
-    }
-    if (json.contains("images")) {
-      std::size_t i = 0;
-      std::map<std::string, std::pair<std::size_t, std::string>> view_of_uri;  // a file used twice is embedded once
-      for (Json& img : json["images"]) {
-        const std::string place = gltf::place_of("image", i++);
-        if (!img.contains("uri") || !img["uri"].is_string()) continue;
-        const std::string uri = img["uri"].get<std::string>();
-        if (auto seen = view_of_uri.find(uri); seen != view_of_uri.end()) {
-          img.erase("uri");
-          img["bufferView"] = seen->second.first;
-          if (!img.contains("mimeType")) img["mimeType"] = seen->second.second;
-          continue;
-        }
-        std::vector<std::uint8_t> data;
-        std::string prefix, mime;
-        if (gltf::is_data_uri(uri)) {
-          if (!gltf::decode_data_uri(uri, data, &prefix)) {
-            out.warnings.push_back(file + ":" + place + ": data URI is not base64; kept as is");
-            continue;
-          }
-          mime = prefix.substr(5, prefix.size() - 5 - 8);  // between "data:" and ";base64,"
-        } else {
-          std::string why;
-          if (!gltf::fetch(ctx, gltf::percent_decode(uri), data, why)) {
-            out.warnings.push_back(file + ":" + place + ": image '" + uri + "' is not available (" + why +
-                                   "); the .glb refers to it by URI");
-            continue;
-          }
-        }
-        if (img.contains("mimeType") && img["mimeType"].is_string()) mime = img["mimeType"].get<std::string>();
-        if (mime.rfind("image/", 0) != 0) {  // none, or a data URI's application/octet-stream
-          const char* g = gltf::guess_mime(data);
-          if (!g) {
-            out.warnings.push_back(file + ":" + place + ": unknown image type; the .glb refers to it by URI");
-            continue;
-          }
-          mime = g;
-        }
-        align4(bin);
-        Json bv = Json::object();
-        bv["buffer"] = 0;
-        bv["byteOffset"] = bin.size();
-        bv["byteLength"] = data.size();
-        bin.insert(bin.end(), data.begin(), data.end());
-        if (!json.contains("bufferViews")) json["bufferViews"] = Json::array();
-        json["bufferViews"].push_back(bv);
-        img.erase("uri");
-        img["bufferView"] = json["bufferViews"].size() - 1;
-        view_of_uri[uri] = {json["bufferViews"].size() - 1, mime};
-        img["mimeType"] = mime;
-      }
-    }
-    if (!bin.empty() || !buffers_json.empty()) {
-      if (buffers_json.empty()) buffers_json = Json::array({Json::object()});
-      const std::uint64_t old = gltf::uint_member(buffers_json[0], "byteLength", 0, file, "");
-      if (old != bin.size()) buffers_json[0]["byteLength"] = bin.size();
-      out.bytes = make_glb(dump_json(json, a.indent, a.indent_char), &bin);
-    } else {
-      json.erase("buffers");
-      out.bytes = make_glb(dump_json(json, a.indent, a.indent_char), nullptr);
-    }
-    return out;
+  std::vector<std::size_t> with_data, fallback;
+  for (std::size_t b = 0; b < a.buffers.size(); ++b)
+    (a.buffers[b].kind == gltf::BufferKind::fallback ? fallback : with_data).push_back(b);
+  if (with_data.size() == 1 && with_data[0] == 0 && a.buffers[0].kind == gltf::BufferKind::glb_bin)
+    return std::move(a.buffers[0].bytes);
+  if (with_data.empty()) return {};
+  std::vector<std::uint8_t> bin;
+  std::vector<std::size_t> base(a.buffers.size(), 0), index(a.buffers.size(), 0);
+  for (std::size_t b : with_data) {
+    align4(bin);
+    base[b] = bin.size();
+    bin.insert(bin.end(), a.buffers[b].bytes.begin(), a.buffers[b].bytes.end());
   }
+  Json fresh = Json::array();
+  Json first = buffers_json[with_data[0]];
+  first.erase("uri");
+  fresh.push_back(first);
+  for (std::size_t b : fallback) {
+    index[b] = fresh.size();
+    fresh.push_back(buffers_json[b]);
+  }
+  auto repoint = [&](Json& obj) {
+    const std::size_t b = std::size_t(gltf::uint_member(obj, "buffer", 0, file, ""));
+    if (b >= a.buffers.size()) return;
+    if (a.buffers[b].kind != gltf::BufferKind::fallback)
+      gltf::set_uint(obj, "byteOffset", gltf::uint_member(obj, "byteOffset", 0, file, "") + base[b], 0);
+    obj["buffer"] = index[b];
+  };
+  if (json.contains("bufferViews"))
+    for (Json& bv : json["bufferViews"]) {
+      repoint(bv);
+      if (Json* mo = meshopt_json(bv)) repoint(*mo);
+    }
+  buffers_json = fresh;
+  return bin;
+}
 
-  // .gltf: buffers and images beside it.
+// .glb: every image that has a URI or a data URI embedded as a new bufferView of the chunk.
+void embed_images(Json& json, const gltf::LoadContext& ctx, const std::string& file, std::vector<std::uint8_t>& bin,
+                  Output& out) {
+  if (!json.contains("images")) return;
+  std::size_t i = 0;
+  std::map<std::string, std::pair<std::size_t, std::string>> view_of_uri;  // a file used twice is embedded once
+  for (Json& img : json["images"]) {
+    const std::string place = gltf::place_of("image", i++);
+    if (!img.contains("uri") || !img["uri"].is_string()) continue;
+    const std::string uri = img["uri"].get<std::string>();
+    if (auto seen = view_of_uri.find(uri); seen != view_of_uri.end()) {
+      img.erase("uri");
+      img["bufferView"] = seen->second.first;
+      if (!img.contains("mimeType")) img["mimeType"] = seen->second.second;
+      continue;
+    }
+    std::vector<std::uint8_t> data;
+    std::string prefix, mime;
+    if (gltf::is_data_uri(uri)) {
+      if (!gltf::decode_data_uri(uri, data, &prefix)) {
+        out.warnings.push_back(file + ":" + place + ": data URI is not base64; kept as is");
+        continue;
+      }
+      mime = prefix.substr(5, prefix.size() - 5 - 8);  // between "data:" and ";base64,"
+    } else {
+      std::string why;
+      if (gltf::fetch(ctx, gltf::percent_decode(uri), data, why) != gltf::Fetch::ok) {
+        out.warnings.push_back(file + ":" + place + ": image '" + uri + "' is not available (" + why +
+                               "); the .glb refers to it by URI");
+        continue;
+      }
+    }
+    if (img.contains("mimeType") && img["mimeType"].is_string()) mime = img["mimeType"].get<std::string>();
+    if (mime.rfind("image/", 0) != 0) {  // none, or a data URI's application/octet-stream
+      const char* g = gltf::guess_mime(data);
+      if (!g) {
+        out.warnings.push_back(file + ":" + place + ": unknown image type; the .glb refers to it by URI");
+        continue;
+      }
+      mime = g;
+    }
+    align4(bin);
+    Json bv = Json::object();
+    bv["buffer"] = 0;
+    bv["byteOffset"] = bin.size();
+    bv["byteLength"] = data.size();
+    bin.insert(bin.end(), data.begin(), data.end());
+    if (!json.contains("bufferViews")) json["bufferViews"] = Json::array();
+    json["bufferViews"].push_back(bv);
+    img.erase("uri");
+    img["bufferView"] = json["bufferViews"].size() - 1;
+    view_of_uri[uri] = {json["bufferViews"].size() - 1, mime};
+    img["mimeType"] = mime;
+  }
+}
+
+// .gltf: every external image written beside the output under its own URI (unchanged bytes);
+// one outside the folder stays a reference, with a warning.
+void write_image_sidecars(const Json& json, const gltf::LoadContext& ctx, const std::string& file, Output& out) {
+  if (!json.contains("images")) return;
+  std::size_t i = 0;
+  std::set<std::string> written;
+  for (const Json& img : json["images"]) {
+    const std::string place = gltf::place_of("image", i++);
+    if (!img.contains("uri") || !img["uri"].is_string()) continue;
+    const std::string uri = img["uri"].get<std::string>();
+    if (gltf::is_data_uri(uri)) continue;
+    const std::string path = gltf::percent_decode(uri);
+    if (written.count(path)) continue;
+    std::vector<std::uint8_t> data;
+    std::string why;
+    if (!gltf::is_inside_path(path) || gltf::fetch(ctx, path, data, why) != gltf::Fetch::ok) {
+      out.warnings.push_back(file + ":" + place + ": image '" + uri + "' is not written beside the .gltf");
+      continue;
+    }
+    written.insert(path);
+    out.sidecars.push_back(Resource{path, std::move(data)});
+  }
+}
+
+void assemble_glb(Asset& a, const gltf::LoadContext& ctx, Output& out) {
+  Json& json = a.json;
+  bool has_data = false;
+  for (const gltf::Buffer& b : a.buffers) has_data |= b.kind != gltf::BufferKind::fallback;
+  std::vector<std::uint8_t> bin = merge_buffers(a, json);  // buffer 0 is the chunk when has_data
+  if (has_data || a.buffers.empty())
+    embed_images(json, ctx, a.name, bin, out);
+  else if (json.contains("images"))
+    out.warnings.push_back(a.name + ": the file has no buffer with data (only meshopt fallback buffers); its images "
+                                    "stay referenced by URI");
+  Json& buffers_json = json["buffers"];
+  if (!bin.empty() || has_data) {
+    if (buffers_json.empty()) buffers_json = Json::array({Json::object()});
+    const std::uint64_t old = gltf::uint_member(buffers_json[0], "byteLength", 0, a.name, "");
+    if (old != bin.size()) buffers_json[0]["byteLength"] = bin.size();
+    out.bytes = make_glb(dump_json(json, a.indent, a.indent_char), &bin);
+  } else {
+    if (buffers_json.empty()) json.erase("buffers");
+    out.bytes = make_glb(dump_json(json, a.indent, a.indent_char), nullptr);
+  }
+}
+
+// .gltf: buffers as sidecars (renamed after the output: their bytes changed) or data URIs; a
+// fallback buffer stays as it is; images written beside the output under their own URI.
+void assemble_gltf(Asset& a, const gltf::LoadContext& ctx, const WriteOptions& options, Output& out) {
+  const std::string& file = a.name;
+  Json& json = a.json;
+  Json& buffers_json = json["buffers"];
   std::set<std::string> taken;
   for (const auto& b : a.buffers)
-    if (b.kind == gltf::BufferKind::external) taken.insert(b.path);
+    if (b.kind == gltf::BufferKind::external || b.kind == gltf::BufferKind::fallback) taken.insert(gltf::percent_decode(b.uri));
   if (json.contains("images"))
     for (const Json& img : json["images"])
       if (img.contains("uri") && img["uri"].is_string()) taken.insert(gltf::percent_decode(img["uri"].get<std::string>()));
+  std::size_t with_data = 0;
+  for (const auto& b : a.buffers) with_data += b.kind != gltf::BufferKind::fallback;
   for (std::size_t b = 0; b < a.buffers.size(); ++b) {
     gltf::Buffer& buf = a.buffers[b];
-    const std::string place = gltf::place_of("buffer", b);
     switch (buf.kind) {
       case gltf::BufferKind::glb_bin: {
         const std::string name = unique_uri(options.output_stem + ".bin", taken);
@@ -750,38 +891,54 @@ Output write_gltf(const Document& doc, const std::vector<double>& positions, con
       case gltf::BufferKind::external: {
         // A changed buffer never goes back under the input's name: written beside the input,
         // that would replace the input's own .bin. It is named after the output instead.
-        const std::string wanted = options.output_stem + (a.buffers.size() > 1 ? "_" + std::to_string(b) : "") + ".bin";
+        const std::string wanted = options.output_stem + (with_data > 1 ? "_" + std::to_string(b) : "") + ".bin";
         const std::string name = unique_uri(wanted, taken);
         taken.insert(name);
         buffers_json[b]["uri"] = gltf::percent_encode(name);
         out.sidecars.push_back(Resource{name, std::move(buf.bytes)});
         break;
       }
+      case gltf::BufferKind::fallback: break;  // no data: the JSON says all there is
     }
   }
-  if (json.contains("images")) {
-    std::size_t i = 0;
-    std::set<std::string> written;
-    for (const Json& img : json["images"]) {
-      const std::string place = gltf::place_of("image", i++);
-      if (!img.contains("uri") || !img["uri"].is_string()) continue;
-      const std::string uri = img["uri"].get<std::string>();
-      if (gltf::is_data_uri(uri)) continue;
-      const std::string path = gltf::percent_decode(uri);
-      if (written.count(path)) continue;
-      std::vector<std::uint8_t> data;
-      std::string why;
-      if (!gltf::is_inside_path(path) || !gltf::fetch(ctx, path, data, why)) {
-        out.warnings.push_back(file + ":" + place + ": image '" + uri + "' is not written beside the .gltf");
-        continue;
-      }
-      written.insert(path);
-      out.sidecars.push_back(Resource{path, std::move(data)});
-    }
-  }
+  write_image_sidecars(json, ctx, file, out);
   if (buffers_json.empty()) json.erase("buffers");
   std::string text = dump_json(json, a.indent, a.indent_char);
   out.bytes.assign(text.begin(), text.end());
+}
+
+}  // namespace
+
+Output write_gltf(const Document& doc, const std::vector<double>& positions, const WriteOptions& options) {
+  const auto* layout = dynamic_cast<const GltfLayout*>(doc.layout.get());
+  if (!layout) throw Error(doc.name, "", "internal: not a glTF document");
+  // 1. The input again, with every compressed view decoded.
+  gltf::LoadContext ctx;
+  ctx.resources = &doc.resources;
+  Asset a = gltf::load_asset(doc.bytes, doc.name, ctx);
+  const std::vector<std::vector<std::uint8_t>> decoded_before = meshopt_snapshot(a);
+  // 2. The new positions where the old ones were: Draco payloads, plain and sparse accessors.
+  Replaced replaced;
+  for (const PositionSource& s : layout->sources) {
+    const std::vector<double> raw = raw_positions(doc, s, positions);
+    if (s.draco_view >= 0)
+      patch_draco(a, s, raw, replaced);
+    else
+      patch_plain(a, s, raw);
+  }
+  // 3. Compressed views that changed, compressed again; buffers whose ranges changed size rebuilt.
+  reencode_meshopt(a, decoded_before, replaced);
+  for (const auto& [b, ranges] : replaced) rebuild_buffer(a, a.json, b, ranges);
+  // 4. A warning if the storage is coarser than the change.
+  Output out;
+  warn_if_coarse(doc, *layout, positions, out);
+  // 5. The container of the target format.
+  if (!a.json.contains("buffers")) a.json["buffers"] = Json::array();  // removed again if it stays empty
+  const Format target = options.format == Format::unknown ? doc.format : options.format;
+  if (target == Format::glb)
+    assemble_glb(a, ctx, out);
+  else
+    assemble_gltf(a, ctx, options, out);
   return out;
 }
 

@@ -67,6 +67,8 @@ add_library(wm
   libwm/src/method/keymap.cpp
   libwm/src/method/embed.cpp
   libwm/src/method/detect.cpp
+  libwm/src/method/reference.cpp      # reference detection: ICP alignment, resampling on REF
+  libwm/src/method/reference_bvh.cpp
   # attack: position attacks, topology attacks
   libwm/src/attack/position.cpp
   libwm/src/attack/topology.cpp

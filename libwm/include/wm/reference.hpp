@@ -1,0 +1,129 @@
+// wm/reference.hpp — detection against the owner's reference file (docs/reference.md).
+//
+// The blind detector of the paper (§5) needs the suspect's own semi-regular connectivity; any
+// simplification or re-tessellation destroys it, and the paper puts such attacks out of scope.
+// An owner who keeps the marked (or the original) semi-regular file REF can instead bring the
+// suspect back onto REF's connectivity and read it with the same detector:
+//
+// 1. Alignment (suspect → REF), a similarity x ↦ s·R·x + t found by trimmed ICP with scale
+//    (Chetverikov et al. 2002 trimming; each iteration a linearized point-to-plane step with a
+//    scale unknown, Chen & Medioni 1992),
+//    from the 24 starts that map the suspect's principal axes onto REF's (every signed
+//    permutation with det +1, scale from the RMS radii, centroids matched). Each iteration pairs
+//    icp_samples stratified area samples of the suspect with their closest points on REF and
+//    keeps the `trim` fraction of the shortest pairs, so that a cropped suspect (all of its
+//    points have a partner) and the regions a simplification moved most do not bias the fit.
+//    Every start runs kStartIterations iterations on a quarter of the samples; the start with
+//    the least trimmed RMS is refined until its RMS changes by less than 1e-4 of itself.
+// 2. Resampling, top-down over REF's hierarchy, in REF's coordinates:
+//    - a vertex of the base mesh M^0 takes the closest point of the aligned suspect within
+//      base_bound × REF's bounding-box diagonal, else keeps REF's position (the base is never
+//      marked: marking W^l moves only the odd vertices of M^(l+1) and those they carry);
+//    - an odd vertex v of level l, parents a, b (already resampled): the line through their
+//      midpoint m along the unit direction of REF's own coefficient w_v (lazy wavelet, eq. 3)
+//      is crossed with the suspect's surface; the crossing nearest m within
+//      detail_bound × |REF's parent edge| gives v = m + t·ŵ, i.e. the coefficient t·ŵ. Where
+//      there is none (a cropped region, a hole), v = m: the coefficient is zero, so it carries
+//      no mark and adds nothing to ρ nor to σ_ρ (eq. 11, 19). Where REF's w_v is zero (no
+//      direction), the closest point to m within the bound is taken.
+//    The marking rule (eq. 7-10) changes |w| and never its direction, and m depends only on
+//    resampled coarser vertices, so the resampled coefficients carry the SUSPECT's mark and none
+//    of REF's: a marked REF cannot lend its mark to an unmarked suspect (docs/reference.md
+//    measures the closest-point alternative, which does).
+// 3. The resampled mesh has REF's connectivity, hence REF's hierarchy, and is put in REF's
+//    normalized frame: the standard detector (watermark.hpp StreamDetector, without
+//    normalization) reads it with its exact threshold, which is conditional on
+//    the features and so stays calibrated (false-alarm rates measured in docs/reference.md).
+//
+// Results are bit-identical for any thread count (parallel loops write disjoint entries; every
+// sum runs serially in a fixed order).
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "wm/hierarchy.hpp"
+#include "wm/mesh.hpp"
+#include "wm/wmc.hpp"
+
+namespace wm {
+
+namespace detail {
+struct ReferenceData;
+}
+
+inline constexpr int kStartIterations = 8;  // ICP iterations of each of the 24 starts
+
+struct ReferenceOptions {
+  std::size_t icp_samples = 4000;  // suspect area samples per refinement iteration, ≥ 16
+  int icp_iterations = 60;         // most refinement iterations, ≥ 1
+  double trim = 0.8;               // fraction of the pairs kept each iteration, in (0, 1]
+  double base_bound = 0.02;        // base vertices: × REF's bounding-box diagonal, > 0
+  double detail_bound = 1.0;       // odd vertices: × their parent edge in REF, > 0
+  // false: every vertex takes the closest point of the suspect to REF's own vertex (within the
+  // same bounds; unresolved ones the midpoint prediction). Kept to measure what the detail
+  // line avoids: it copies the tangential part of REF's mark.
+  bool along_detail = true;
+  std::uint64_t seed = 0;          // of the area samples
+};
+
+// Throws UsageError naming the field when an option is out of range.
+void validate(const ReferenceOptions& options);
+
+struct ReferenceAlignment {
+  // Suspect → REF: x ↦ scale·R·x + translation, R row-major, a rotation (det +1).
+  std::array<double, 9> rotation{1, 0, 0, 0, 1, 0, 0, 0, 1};
+  double scale = 1.0;
+  std::array<double, 3> translation{0, 0, 0};
+  int iterations = 0;     // refinement iterations of the kept start (the starts are not counted)
+  std::size_t starts = 0; // starts tried (24)
+  double residual = 0.0;  // RMS distance of the kept pairs at the end, / REF's bbox diagonal
+};
+
+struct ReferenceResampling {
+  std::size_t vertices = 0;    // REF's vertices that a face uses
+  std::size_t resolved = 0;    // of which placed on the suspect's surface
+  std::size_t unresolved = 0;  // of which found no surface within the bound
+  double share() const noexcept { return vertices ? double(resolved) / double(vertices) : 0.0; }
+};
+
+struct ReferenceResult {
+  ReferenceAlignment alignment;
+  ReferenceResampling resampling;
+  std::vector<double> positions;  // 3 per vertex of REF, REF's coordinates (its file's pose)
+};
+
+// REF, prepared once for any number of suspects: its hierarchy (strict recovery), coefficients
+// and closest-point structure.
+class Reference {
+public:
+  // `reference` needs its source and positions (a pose, if any, is undone first). Throws
+  // InputError naming the reference when it has no surface or is not semi-regular (with the
+  // reason hierarchy recovery gave), UsageError for bad options.
+  explicit Reference(const Stream& reference, const ReferenceOptions& options = {});
+  ~Reference();
+  Reference(Reference&&) noexcept;
+  Reference& operator=(Reference&&) noexcept;
+
+  // Aligns `suspect` (any connectivity) to REF and resamples REF's vertices on it. Throws
+  // InputError naming `name` when the suspect has no face of non-zero area.
+  ReferenceResult resample(const Mesh& suspect, const std::string& name) const;
+
+  // REF's source document with the resampled positions in REF's normalized frame (REF's own
+  // pose, paper §4.2, attached): what StreamDetector reads with DetectStreamOptions::normalize
+  // = false. REF's pose is the marker's frame; a pose recomputed on the resampled mesh would
+  // move with every region the suspect lacks (a 20 % crop moves the moments enough to shift the
+  // map cells). Its source name is `name` (the suspect's, for messages).
+  Stream resampled_stream(const ReferenceResult& result, const std::string& name) const;
+
+  const Hierarchy& hierarchy() const;
+  const std::string& name() const;
+
+private:
+  std::unique_ptr<detail::ReferenceData> data_;
+};
+
+}  // namespace wm

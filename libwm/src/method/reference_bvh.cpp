@@ -1,0 +1,300 @@
+// Surface queries for reference detection; see reference_bvh.hpp.
+#include "method/reference_bvh.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <string>
+
+#include "wm/error.hpp"
+
+namespace wm::detail {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr std::uint32_t kLeafSize = 4;
+// Barycentric slack of the line-triangle test, so that a line through a shared edge or vertex
+// is not lost to rounding between the triangles around it.
+constexpr double kEdgeSlack = 1e-9;
+
+inline double dot3(const double* u, const double* v) { return (u[0] * v[0] + u[1] * v[1]) + u[2] * v[2]; }
+
+// Closest point of triangle abc to p (Ericson, "Real-Time Collision Detection", §5.1.5: the
+// Voronoi regions of the vertices, then of the edges, then the face).
+std::array<double, 3> closest_on_triangle(const double* p, const double* a, const double* b, const double* c) {
+  double ab[3], ac[3], ap[3];
+  for (int k = 0; k < 3; ++k) {
+    ab[k] = b[k] - a[k];
+    ac[k] = c[k] - a[k];
+    ap[k] = p[k] - a[k];
+  }
+  auto at = [&](double v, double w) {
+    return std::array<double, 3>{a[0] + ab[0] * v + ac[0] * w, a[1] + ab[1] * v + ac[1] * w,
+                                 a[2] + ab[2] * v + ac[2] * w};
+  };
+  const double d1 = dot3(ab, ap), d2 = dot3(ac, ap);
+  if (d1 <= 0 && d2 <= 0) return {a[0], a[1], a[2]};
+  double bp[3], cp[3];
+  for (int k = 0; k < 3; ++k) {
+    bp[k] = p[k] - b[k];
+    cp[k] = p[k] - c[k];
+  }
+  const double d3 = dot3(ab, bp), d4 = dot3(ac, bp);
+  if (d3 >= 0 && d4 <= d3) return {b[0], b[1], b[2]};
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return at(d1 / (d1 - d3), 0.0);
+  const double d5 = dot3(ab, cp), d6 = dot3(ac, cp);
+  if (d6 >= 0 && d5 <= d6) return {c[0], c[1], c[2]};
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return at(0.0, d2 / (d2 - d6));
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    return {b[0] + (c[0] - b[0]) * w, b[1] + (c[1] - b[1]) * w, b[2] + (c[2] - b[2]) * w};
+  }
+  const double denom = va + vb + vc;
+  if (!(denom > 0)) return {a[0], a[1], a[2]};  // degenerate triangle: a vertex is as good as any
+  return at(vb / denom, vc / denom);
+}
+
+double squared_to(const double* p, const std::array<double, 3>& q) {
+  const double x = p[0] - q[0], y = p[1] - q[1], z = p[2] - q[2];
+  return (x * x + y * y) + z * z;
+}
+
+double box_squared(const double* p, const double* lo, const double* hi) {
+  double s = 0;
+  for (int k = 0; k < 3; ++k) {
+    const double d = p[k] < lo[k] ? lo[k] - p[k] : (p[k] > hi[k] ? p[k] - hi[k] : 0.0);
+    s += d * d;
+  }
+  return s;
+}
+
+// The interval of t in [-bound, bound] for which o + t·d is inside the box; false if empty.
+bool box_interval(const double* o, const double* d, double bound, const double* lo, const double* hi, double* t0,
+                  double* t1) {
+  double a = -bound, b = bound;
+  for (int k = 0; k < 3; ++k) {
+    if (d[k] == 0) {
+      if (o[k] < lo[k] || o[k] > hi[k]) return false;
+      continue;
+    }
+    double u = (lo[k] - o[k]) / d[k], v = (hi[k] - o[k]) / d[k];
+    if (u > v) std::swap(u, v);
+    a = std::max(a, u);
+    b = std::min(b, v);
+    if (a > b) return false;
+  }
+  *t0 = a;
+  *t1 = b;
+  return true;
+}
+
+// Line o + t·d against triangle abc (Möller–Trumbore, both sides); false if parallel or missed.
+bool line_triangle(const double* o, const double* d, const double* a, const double* b, const double* c, double* t) {
+  double e1[3], e2[3], s[3];
+  for (int k = 0; k < 3; ++k) {
+    e1[k] = b[k] - a[k];
+    e2[k] = c[k] - a[k];
+    s[k] = o[k] - a[k];
+  }
+  const double h[3] = {d[1] * e2[2] - d[2] * e2[1], d[2] * e2[0] - d[0] * e2[2], d[0] * e2[1] - d[1] * e2[0]};
+  const double det = dot3(e1, h);
+  const double scale = std::sqrt(dot3(e1, e1) * dot3(e2, e2));
+  if (!(std::fabs(det) > 1e-14 * scale)) return false;
+  const double inv = 1.0 / det;
+  const double u = dot3(s, h) * inv;
+  if (u < -kEdgeSlack || u > 1 + kEdgeSlack) return false;
+  const double q[3] = {s[1] * e1[2] - s[2] * e1[1], s[2] * e1[0] - s[0] * e1[2], s[0] * e1[1] - s[1] * e1[0]};
+  const double v = dot3(d, q) * inv;
+  if (v < -kEdgeSlack || u + v > 1 + kEdgeSlack) return false;
+  *t = dot3(e2, q) * inv;
+  return true;
+}
+
+}  // namespace
+
+SurfaceBvh::SurfaceBvh(const Mesh& mesh) {
+  const std::size_t nf = mesh.num_faces(), nv = mesh.num_vertices();
+  if (nf == 0) return;
+  if (nf >= std::numeric_limits<std::uint32_t>::max() / 4)
+    throw InputError("", "", "too many faces for the surface structure (" + std::to_string(nf) + ")");
+  const auto& P = mesh.positions;
+  const auto& F = mesh.faces;
+  for (std::size_t i = 0; i < F.size(); ++i)
+    if (F[i] >= nv) throw InputError("", "face " + std::to_string(i / 3), "vertex index out of range");
+  std::vector<double> centroid(3 * nf);
+  for (std::size_t f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k)
+      centroid[3 * f + k] = (P[3 * F[3 * f] + k] + P[3 * F[3 * f + 1] + k]) + P[3 * F[3 * f + 2] + k];
+  std::vector<std::uint32_t> order(nf);
+  std::iota(order.begin(), order.end(), 0u);
+  struct Range {
+    std::size_t begin, end;
+  };
+  std::vector<Range> range{{0, nf}};
+  nodes_.push_back(Node{});
+  // Top-down: node n covers order[begin, end); split at the median along the widest axis of the
+  // centroids (a total order: coordinate, then face index).
+  for (std::size_t n = 0; n < nodes_.size(); ++n) {
+    const Range r = range[n];
+    if (r.end - r.begin <= kLeafSize) {
+      nodes_[n].first = std::uint32_t(r.begin);
+      nodes_[n].count = std::uint32_t(r.end - r.begin);
+      continue;
+    }
+    double lo[3] = {kInf, kInf, kInf}, hi[3] = {-kInf, -kInf, -kInf};
+    for (std::size_t i = r.begin; i < r.end; ++i)
+      for (int k = 0; k < 3; ++k) {
+        lo[k] = std::min(lo[k], centroid[3 * order[i] + k]);
+        hi[k] = std::max(hi[k], centroid[3 * order[i] + k]);
+      }
+    int axis = 0;
+    for (int k = 1; k < 3; ++k)
+      if (hi[k] - lo[k] > hi[axis] - lo[axis]) axis = k;
+    const std::size_t mid = r.begin + (r.end - r.begin) / 2;
+    auto first = order.begin() + std::ptrdiff_t(r.begin);
+    std::nth_element(first, order.begin() + std::ptrdiff_t(mid), order.begin() + std::ptrdiff_t(r.end),
+                     [&](std::uint32_t x, std::uint32_t y) {
+                       const double cx = centroid[3 * x + std::size_t(axis)], cy = centroid[3 * y + std::size_t(axis)];
+                       return cx != cy ? cx < cy : x < y;
+                     });
+    nodes_[n].first = std::uint32_t(nodes_.size());
+    nodes_[n].count = 0;
+    nodes_.push_back(Node{});
+    nodes_.push_back(Node{});
+    range.push_back({r.begin, mid});
+    range.push_back({mid, r.end});
+  }
+  tri_.resize(9 * nf);
+  for (std::size_t i = 0; i < nf; ++i)
+    for (int c = 0; c < 3; ++c)
+      for (int k = 0; k < 3; ++k) tri_[9 * i + 3 * std::size_t(c) + std::size_t(k)] = P[3 * F[3 * order[i] + std::size_t(c)] + std::size_t(k)];
+  // Bounds, bottom-up (children have larger indices than their parent).
+  for (std::size_t n = nodes_.size(); n-- > 0;) {
+    Node& node = nodes_[n];
+    for (int k = 0; k < 3; ++k) {
+      node.lo[k] = kInf;
+      node.hi[k] = -kInf;
+    }
+    if (node.count > 0) {
+      for (std::size_t i = node.first; i < std::size_t(node.first) + node.count; ++i)
+        for (int c = 0; c < 9; ++c) {
+          node.lo[c % 3] = std::min(node.lo[c % 3], tri_[9 * i + std::size_t(c)]);
+          node.hi[c % 3] = std::max(node.hi[c % 3], tri_[9 * i + std::size_t(c)]);
+        }
+    } else {
+      for (std::uint32_t child : {node.first, node.first + 1})
+        for (int k = 0; k < 3; ++k) {
+          node.lo[k] = std::min(node.lo[k], nodes_[child].lo[k]);
+          node.hi[k] = std::max(node.hi[k], nodes_[child].hi[k]);
+        }
+    }
+  }
+}
+
+SurfaceBvh::Closest SurfaceBvh::closest(const double* p) const {
+  Closest best;
+  best.squared = kInf;
+  if (nodes_.empty()) return best;
+  std::uint32_t best_tri = 0;
+  struct Entry {
+    std::uint32_t node;
+    double bound;
+  };
+  Entry stack[96];  // median splits: depth ≤ log2(faces) + 1 < 32, one pending sibling per level
+  int top = 0;
+  stack[top++] = {0, box_squared(p, nodes_[0].lo, nodes_[0].hi)};
+  while (top > 0) {
+    const Entry e = stack[--top];
+    if (e.bound >= best.squared) continue;
+    const Node& n = nodes_[e.node];
+    if (n.count > 0) {
+      for (std::uint32_t i = n.first; i < n.first + n.count; ++i) {
+        const double* t = &tri_[9 * std::size_t(i)];
+        const std::array<double, 3> q = closest_on_triangle(p, t, t + 3, t + 6);
+        const double s = squared_to(p, q);
+        if (s < best.squared) {
+          best.point = q;
+          best.squared = s;
+          best_tri = i;
+        }
+      }
+      continue;
+    }
+    const std::uint32_t l = n.first, r = n.first + 1;
+    const double dl = box_squared(p, nodes_[l].lo, nodes_[l].hi), dr = box_squared(p, nodes_[r].lo, nodes_[r].hi);
+    if (dl <= dr) {
+      if (dr < best.squared) stack[top++] = {r, dr};
+      if (dl < best.squared) stack[top++] = {l, dl};
+    } else {
+      if (dl < best.squared) stack[top++] = {l, dl};
+      if (dr < best.squared) stack[top++] = {r, dr};
+    }
+  }
+  const double* t = &tri_[9 * std::size_t(best_tri)];
+  double e1[3], e2[3];
+  for (int k = 0; k < 3; ++k) {
+    e1[k] = t[3 + k] - t[k];
+    e2[k] = t[6 + k] - t[k];
+  }
+  const double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+  const double len = std::sqrt(dot3(n, n));
+  if (len > 0)
+    for (int k = 0; k < 3; ++k) best.normal[std::size_t(k)] = n[k] / len;
+  return best;
+}
+
+bool SurfaceBvh::nearest_crossing(const double* o, const double* d, double bound, double* t_out) const {
+  if (nodes_.empty() || !(bound >= 0)) return false;
+  double best = kInf, best_t = 0;
+  // The smallest |t| a box can hold: 0 if its interval contains 0, else its nearer end.
+  auto reach = [&](const Node& n, double* m) {
+    double t0, t1;
+    if (!box_interval(o, d, bound, n.lo, n.hi, &t0, &t1)) return false;
+    *m = (t0 <= 0 && t1 >= 0) ? 0.0 : std::min(std::fabs(t0), std::fabs(t1));
+    return true;
+  };
+  struct Entry {
+    std::uint32_t node;
+    double bound;
+  };
+  Entry stack[96];
+  int top = 0;
+  double m0;
+  if (!reach(nodes_[0], &m0)) return false;
+  stack[top++] = {0, m0};
+  while (top > 0) {
+    const Entry e = stack[--top];
+    if (e.bound >= best) continue;
+    const Node& n = nodes_[e.node];
+    if (n.count > 0) {
+      for (std::uint32_t i = n.first; i < n.first + n.count; ++i) {
+        const double* t = &tri_[9 * std::size_t(i)];
+        double h;
+        if (line_triangle(o, d, t, t + 3, t + 6, &h) && std::fabs(h) <= bound && std::fabs(h) < best) {
+          best = std::fabs(h);
+          best_t = h;
+        }
+      }
+      continue;
+    }
+    double ml = 0, mr = 0;
+    const bool hl = reach(nodes_[n.first], &ml), hr = reach(nodes_[n.first + 1], &mr);
+    if (hl && hr && ml > mr) {
+      if (ml < best) stack[top++] = {n.first, ml};
+      if (mr < best) stack[top++] = {n.first + 1, mr};
+    } else {
+      if (hr && mr < best) stack[top++] = {n.first + 1, mr};
+      if (hl && ml < best) stack[top++] = {n.first, ml};
+    }
+  }
+  if (best == kInf) return false;
+  *t_out = best_t;
+  return true;
+}
+
+}  // namespace wm::detail

@@ -2,7 +2,7 @@
 // nothing (speed targets live here, never in a timed unit test).
 //
 //   wm-bench [--quick] [--threads N] [SECTION...]   sections: io multires watermark attacks bulk
-//                                                  (default: all)
+//                                                  reference (default: all)
 //
 // The test mesh is semi-regular: an icosahedron split 3 times (1280 faces, the "base of about
 // 1000 faces"), displaced deterministically, then split 5 more times and displaced again, so
@@ -13,6 +13,12 @@
 // 3 fine splits: 5,120, 20,480 or 81,920 faces) written to a temporary folder and marked by the
 // wm-embed program beside wm-bench (`wm-embed --out-dir`, the code path of docs/bulk.md), with
 // --threads 1 and --threads 2. --quick: 1 or 2 fine splits.
+//
+// reference (docs/reference.md): the test mesh, marked, is the reference; the suspect is it
+// after a random similarity, its vertices and faces in random order (another index order, so
+// nothing can be matched by index). Times: preparing REF (hierarchy, coefficients, pose,
+// closest-point structure), then per suspect alignment + resampling, and detection on the
+// resampled mesh (StreamDetector set-up + one key).
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -27,6 +33,7 @@
 #include "wm/document.hpp"
 #include "wm/watermark.hpp"
 #include "wm/hierarchy.hpp"
+#include "wm/reference.hpp"
 #include "wm/subdivide.hpp"
 #include "wm/threads.hpp"
 #include "wm/wavelet.hpp"
@@ -183,6 +190,48 @@ void bench_watermark(const wm::Mesh& mesh) {
   std::printf("  %-44s %9.3f s  %12.0f keys/s\n", "10,000-key scan (one level)", t_scan, double(keys) / t_scan);
 }
 
+void bench_reference(const wm::Mesh& mesh) {
+  std::printf("reference: %zu faces against %zu faces\n", mesh.num_faces(), mesh.num_faces());
+  const double nf = double(mesh.num_faces());
+  wm::Stream s = stream_of(mesh);
+  s.pose = wm::compute_pose(wm::Mesh{s.positions, s.source.mesh.faces});
+  s.positions = wm::apply_pose(*s.pose, s.positions);
+  wm::analyze_stream(s);
+  wm::mark_stream(s, "bench key", wm::MarkOptions{});
+  s.positions = wm::positions_in_source_pose(s);
+  s.pose.reset();
+  wm::Mesh suspect{s.positions, s.source.mesh.faces};
+  wm::similarity(suspect, wm::SimilarityOptions{});
+  // Another index order: vertex v becomes perm[v], faces reversed.
+  const std::size_t nv = suspect.num_vertices();
+  std::vector<std::uint32_t> perm(nv);
+  for (std::size_t v = 0; v < nv; ++v) perm[v] = std::uint32_t((v * 2654435761u) % nv);
+  std::vector<double> moved(3 * nv);
+  for (std::size_t v = 0; v < nv; ++v)
+    for (int k = 0; k < 3; ++k) moved[3 * perm[v] + std::size_t(k)] = suspect.positions[3 * v + std::size_t(k)];
+  std::vector<std::uint32_t> faces(suspect.faces.rbegin(), suspect.faces.rend());
+  for (auto& f : faces) f = perm[f];
+  suspect = wm::Mesh{moved, faces};
+  std::unique_ptr<wm::Reference> ref;
+  double t_prep = best_of(1, [&] { ref = std::make_unique<wm::Reference>(s); });
+  print_rate("prepare REF (once per reference)", nf, t_prep);
+  wm::ReferenceResult r;
+  double t_res = best_of(2, [&] { r = ref->resample(suspect, "suspect"); });
+  print_rate("align + resample the suspect", nf, t_res);
+  wm::DetectStreamOptions o;
+  o.normalize = false;
+  wm::Verdict v;
+  double t_det = best_of(2, [&] {
+    wm::StreamDetector det(ref->resampled_stream(r, "suspect"), o);
+    v = det.detect("bench key");
+  });
+  print_rate("detect on the resampled mesh (one key)", nf, t_det);
+  print_rate("per suspect (align, resample, detect)", nf, t_res + t_det);
+  std::printf("  (ICP %d iterations, residual %.3g, resampled %.4f; detected %s, z = %.2f at level %d)\n",
+              r.alignment.iterations, r.alignment.residual, r.resampling.share(), v.detected ? "yes" : "no", v.result.z,
+              v.level);
+}
+
 void bench_attacks(const wm::Mesh& mesh) {
   std::printf("attacks: %zu faces\n", mesh.num_faces());
   const double nf = double(mesh.num_faces());
@@ -253,7 +302,7 @@ int main(int argc, char** argv) {
     if (a == "--quick") quick = true;
     else if (a == "--threads" && i + 1 < argc) threads = std::atoi(argv[++i]);
     else if (a == "--help") {
-      std::printf("usage: wm-bench [--quick] [--threads N] [io] [multires] [watermark] [attacks] [bulk]\n");
+      std::printf("usage: wm-bench [--quick] [--threads N] [io] [multires] [watermark] [attacks] [bulk] [reference]\n");
       return 0;
     } else sections.push_back(a);
   }
@@ -273,6 +322,7 @@ int main(int argc, char** argv) {
   if (want("multires")) bench_multires(mesh);
   if (want("watermark")) bench_watermark(mesh);
   if (want("attacks")) bench_attacks(mesh);
+  if (want("reference")) bench_reference(mesh);
   if (want("bulk")) bench_bulk(sibling_tool(argv[0], "wm-embed"), dir, quick);
   std::system(("rm -rf '" + dir + "'").c_str());
   return 0;

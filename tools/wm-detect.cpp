@@ -33,7 +33,8 @@ std::string level_json(const wm::Verdict& v) { return v.level < 0 ? "null" : std
 // of wm-embed --json, looked up by base name in the folder.
 class ReferenceSet {
 public:
-  ReferenceSet(const std::string& ref, const std::string& report) : ref_(ref) {
+  ReferenceSet(const std::string& ref, const std::string& report, const wm::ReferenceOptions& options)
+      : ref_(ref), options_(options) {
     namespace fs = std::filesystem;
     std::error_code ec;
     if (!fs::is_directory(ref, ec)) {
@@ -94,7 +95,7 @@ public:
       slot = p;
     }
     std::lock_guard<std::mutex> lock(slot->mutex);
-    if (!slot->reference) slot->reference = std::make_shared<const wm::Reference>(wmcli::read_stream(file));
+    if (!slot->reference) slot->reference = std::make_shared<const wm::Reference>(wmcli::read_stream(file), options_);
     return slot->reference;
   }
 
@@ -104,6 +105,7 @@ private:
     std::shared_ptr<const wm::Reference> reference;
   };
   std::string ref_;
+  wm::ReferenceOptions options_;
   bool folder_ = false;
   std::vector<std::string> candidates_;
   std::mutex mutex_;
@@ -160,6 +162,11 @@ int main(int argc, char** argv) {
                                  "simplified or re-tessellated copies. REF may be a folder (matched by file name)");
   app.add_option("--embed-report", embed_report, "With a --reference folder: the wm-embed --json report that lists "
                  "the references (its output, else file, fields)")->needs(ref_opt);
+  std::string resample = "normal";
+  app.add_option("--resample", resample, "With --reference: how REF's detail vertices are placed on the suspect: along "
+                 "REF's normal (default; never takes REF's own mark), along REF's detail direction (stronger, for an "
+                 "unmarked REF only), or closest point (for comparison)")
+      ->check(CLI::IsMember({"normal", "detail", "closest"}))->needs(ref_opt);
   app.add_option("--seed", seed, "Seed of --random-keys (keys are \"random:SEED:I\")")->capture_default_str();
   wmcli::add_map_options(app, map);
   keys_opt->excludes(random_opt);
@@ -196,7 +203,10 @@ int main(int argc, char** argv) {
     if (level_opt->count()) options.level = level;
     auto inputs = wmcli::input_paths(common);
     std::unique_ptr<ReferenceSet> refs;
-    if (ref_opt->count()) refs = std::make_unique<ReferenceSet>(reference, embed_report);
+    wm::ReferenceOptions ref_options;
+    ref_options.mode = resample == "detail" ? wm::ResampleMode::detail_line
+                       : resample == "closest" ? wm::ResampleMode::closest : wm::ResampleMode::normal_line;
+    if (ref_opt->count()) refs = std::make_unique<ReferenceSet>(reference, embed_report, ref_options);
     std::vector<std::string> lines(inputs.size());
     std::atomic<bool> all_present{true};
     int status = wmcli::for_each_input(kTool, inputs.size(), [&](std::size_t i) {

@@ -11,25 +11,30 @@
 //    from the 24 starts that map the suspect's principal axes onto REF's (every signed
 //    permutation with det +1, scale from the RMS radii, centroids matched). Each iteration pairs
 //    icp_samples stratified area samples of the suspect with their closest points on REF and
-//    keeps the `trim` fraction of the shortest pairs, so that a cropped suspect (all of its
+//    keeps the `trim` fraction of the shortest pairs (never one longer than kPairRadius × REF's
+//    bounding-box diagonal), so that a cropped suspect (all of its
 //    points have a partner) and the regions a simplification moved most do not bias the fit.
-//    Every start runs kStartIterations iterations on a quarter of the samples; the start with
-//    the least trimmed RMS is refined until its RMS changes by less than 1e-4 of itself.
+//    Every start runs kStartIterations iterations on a sixteenth of the samples; the kKeptStarts
+//    with the least trimmed RMS run twice as many on a quarter; the best of those is refined on
+//    all samples until its RMS changes by less than 1e-4 of itself.
 // 2. Resampling, top-down over REF's hierarchy, in REF's coordinates:
 //    - a vertex of the base mesh M^0 takes the closest point of the aligned suspect within
 //      base_bound × REF's bounding-box diagonal, else keeps REF's position (the base is never
 //      marked: marking W^l moves only the odd vertices of M^(l+1) and those they carry);
 //    - an odd vertex v of level l, parents a, b (already resampled): the line through their
-//      midpoint m along the unit direction of REF's own coefficient w_v (lazy wavelet, eq. 3)
-//      is crossed with the suspect's surface; the crossing nearest m within
-//      detail_bound × |REF's parent edge| gives v = m + t·ŵ, i.e. the coefficient t·ŵ. Where
-//      there is none (a cropped region, a hole), v = m: the coefficient is zero, so it carries
-//      no mark and adds nothing to ρ nor to σ_ρ (eq. 11, 19). Where REF's w_v is zero (no
-//      direction), the closest point to m within the bound is taken.
-//    The marking rule (eq. 7-10) changes |w| and never its direction, and m depends only on
-//    resampled coarser vertices, so the resampled coefficients carry the SUSPECT's mark and none
-//    of REF's: a marked REF cannot lend its mark to an unmarked suspect (docs/reference.md
-//    measures the closest-point alternative, which does).
+//      midpoint m along the normal n of REF's M^l at the edge ab (the sum of the unit
+//      area-weighted vertex normals of M^l at a and b) is crossed with the suspect's surface;
+//      the crossing nearest m within detail_bound × |REF's parent edge| gives v = m + t·n, i.e.
+//      the coefficient t·n. Where there is none (a cropped region, a hole), or where a parent
+//      found none, v = m: the coefficient is zero, so it carries no mark and adds nothing to
+//      ρ nor to σ_ρ (eq. 11, 19).
+//    Nothing of this depends on REF's coefficients at the level of the mark: m comes from
+//    resampled coarser vertices and n from M^l, which marking W^l does not move (eq. 7-10 move
+//    the odd vertices of M^(l+1) only). So the resampled coefficients carry the SUSPECT's mark
+//    and none of REF's: a marked REF cannot lend its mark to an unmarked suspect. The two
+//    alternatives of ResampleMode do lend it (the closest point keeps the tangential part of
+//    REF's displacement; REF's own direction exists only where marking did not clamp |w| to 0,
+//    and that set depends on the key): docs/reference.md measures all three.
 // 3. The resampled mesh has REF's connectivity, hence REF's hierarchy, and is put in REF's
 //    normalized frame: the standard detector (watermark.hpp StreamDetector, without
 //    normalization) reads it with its exact threshold, which is conditional on
@@ -55,7 +60,16 @@ namespace detail {
 struct ReferenceData;
 }
 
-inline constexpr int kStartIterations = 8;  // ICP iterations of each of the 24 starts
+inline constexpr int kStartIterations = 5;       // ICP iterations of each of the 24 starts
+inline constexpr std::size_t kKeptStarts = 3;   // starts carried to the second stage
+inline constexpr double kPairRadius = 0.1;      // ICP pairs: at most this × REF's bbox diagonal
+
+// How an odd vertex is placed from the midpoint m of its resampled parents (step 2 above).
+enum class ResampleMode {
+  normal_line,  // along the normal of REF's M^l at the parent edge (default, key-independent)
+  detail_line,  // along REF's own coefficient direction ŵ (the closest point to m where w = 0)
+  closest,      // the closest point of the suspect to REF's own vertex
+};
 
 struct ReferenceOptions {
   std::size_t icp_samples = 4000;  // suspect area samples per refinement iteration, ≥ 16
@@ -63,10 +77,7 @@ struct ReferenceOptions {
   double trim = 0.8;               // fraction of the pairs kept each iteration, in (0, 1]
   double base_bound = 0.02;        // base vertices: × REF's bounding-box diagonal, > 0
   double detail_bound = 1.0;       // odd vertices: × their parent edge in REF, > 0
-  // false: every vertex takes the closest point of the suspect to REF's own vertex (within the
-  // same bounds; unresolved ones the midpoint prediction). Kept to measure what the detail
-  // line avoids: it copies the tangential part of REF's mark.
-  bool along_detail = true;
+  ResampleMode mode = ResampleMode::normal_line;
   std::uint64_t seed = 0;          // of the area samples
 };
 

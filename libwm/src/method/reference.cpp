@@ -35,6 +35,9 @@ struct ReferenceData {
   Mesh mesh;  // REF in its file's coordinates
   Hierarchy hierarchy;
   Wavelets wavelets;                  // REF's own coefficients: the detail directions
+  // Per level, per odd vertex: the sum of the unit area-weighted vertex normals of M^l at its
+  // two parents (REF's positions), the line direction of ResampleMode::normal_line.
+  std::vector<std::vector<double>> normals;
   std::vector<std::uint32_t> level;   // vertex_levels of the hierarchy
   SurfaceBvh bvh;                     // REF's surface, for ICP
   Moments moments;
@@ -139,7 +142,7 @@ struct IcpState {
 //     min Σ (n_i · (x_i + σ(x_i − c) + ω × (x_i − c) + τ − y_i))²,
 // x_i the moved sample, y_i its closest point on REF, n_i the normal there; then T ← U∘T. Returns
 // the RMS point distance of the kept pairs BEFORE the update (the cost of T as it was).
-double icp_step(const SurfaceBvh& ref, const std::vector<V3>& samples, double trim, Similarity& T) {
+double icp_step(const SurfaceBvh& ref, const std::vector<V3>& samples, double trim, double radius, Similarity& T) {
   const std::size_t n = samples.size();
   std::vector<V3> moved(n), partner(n), normal(n);
   std::vector<double> d2(n);
@@ -147,7 +150,7 @@ double icp_step(const SurfaceBvh& ref, const std::vector<V3>& samples, double tr
       n,
       [&](std::size_t i) {
         moved[i] = T(samples[i]);
-        const auto c = ref.closest(moved[i].data());
+        const auto c = ref.closest(moved[i].data(), radius * radius);
         partner[i] = V3(c.point[0], c.point[1], c.point[2]);
         normal[i] = V3(c.normal[0], c.normal[1], c.normal[2]);
         d2[i] = c.squared;
@@ -155,8 +158,11 @@ double icp_step(const SurfaceBvh& ref, const std::vector<V3>& samples, double tr
       64);
   std::vector<std::uint32_t> order(n);
   std::iota(order.begin(), order.end(), 0u);
-  const std::size_t keep = std::min(n, std::max<std::size_t>(8, std::size_t(std::ceil(trim * double(n)))));
+  std::size_t keep = std::min(n, std::max<std::size_t>(8, std::size_t(std::ceil(trim * double(n)))));
   std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return d2[a] != d2[b] ? d2[a] < d2[b] : a < b; });
+  // Samples with no REF surface within the search radius are never paired.
+  while (keep > 0 && !std::isfinite(d2[order[keep - 1]])) --keep;
+  if (keep < 8) return std::numeric_limits<double>::infinity();
   double sum = 0;
   V3 c = V3::Zero();
   for (std::size_t k = 0; k < keep; ++k) {
@@ -198,15 +204,15 @@ double icp_step(const SurfaceBvh& ref, const std::vector<V3>& samples, double tr
   return rms;
 }
 
-IcpState run_icp(const SurfaceBvh& ref, const std::vector<V3>& samples, double trim, Similarity T, int max_iterations,
-                 bool until_converged) {
+IcpState run_icp(const SurfaceBvh& ref, const std::vector<V3>& samples, double trim, double radius, Similarity T,
+                 int max_iterations, bool until_converged) {
   // The state returned is the last one whose cost was measured and was the lowest so far.
   IcpState st;
   st.T = T;
   st.rms = std::numeric_limits<double>::infinity();
   for (int it = 0; it < max_iterations; ++it) {
     const Similarity current = T;
-    const double rms = icp_step(ref, samples, trim, T);  // the cost of `current`; T is refitted
+    const double rms = icp_step(ref, samples, trim, radius, T);  // the cost of `current`; T is refitted
     st.iterations = it + 1;
     if (!(rms < st.rms)) break;  // trimming changed the pairs and the refit made it worse
     const double gain = st.rms - rms;
@@ -221,16 +227,30 @@ IcpState run_icp(const SurfaceBvh& ref, const std::vector<V3>& samples, double t
 IcpState align(const detail::ReferenceData& R, const Mesh& suspect, ReferenceAlignment& report) {
   const ReferenceOptions& o = R.options;
   const std::vector<V3> samples = area_samples(suspect, o.icp_samples, o.seed);
-  std::vector<V3> coarse;
-  for (std::size_t i = 0; i < samples.size(); i += 4) coarse.push_back(samples[i]);
+  // Stage A: every start, a few iterations on a sixteenth of the samples; stage B: the best
+  // kKeptStarts, more iterations on a quarter; then the best is refined on all of them.
+  auto every = [&](std::size_t step) {
+    std::vector<V3> out;
+    for (std::size_t i = 0; i < samples.size(); i += step) out.push_back(samples[i]);
+    return out;
+  };
+  const std::vector<V3> few = every(16), quarter = every(4);
+  const double radius = kPairRadius * R.diagonal;
   const std::vector<Similarity> S = starts(surface_moments(suspect), R.moments);
+  std::vector<std::pair<double, std::size_t>> rank;
+  std::vector<IcpState> trial(S.size());
+  for (std::size_t k = 0; k < S.size(); ++k) {
+    trial[k] = run_icp(R.bvh, few, o.trim, radius, S[k], kStartIterations, false);
+    rank.push_back({trial[k].rms, k});
+  }
+  std::sort(rank.begin(), rank.end());
   IcpState best;
   best.rms = std::numeric_limits<double>::infinity();
-  for (const Similarity& s : S) {
-    IcpState st = run_icp(R.bvh, coarse, o.trim, s, kStartIterations, false);
+  for (std::size_t j = 0; j < std::min(kKeptStarts, rank.size()); ++j) {
+    IcpState st = run_icp(R.bvh, quarter, o.trim, radius, trial[rank[j].second].T, 2 * kStartIterations, false);
     if (st.rms < best.rms) best = st;
   }
-  IcpState fine = run_icp(R.bvh, samples, o.trim, best.T, o.icp_iterations, true);
+  IcpState fine = run_icp(R.bvh, samples, o.trim, radius, best.T, o.icp_iterations, true);
   report.starts = S.size();
   report.iterations = fine.iterations;
   report.residual = R.diagonal > 0 ? fine.rms / R.diagonal : 0.0;
@@ -253,6 +273,35 @@ Mesh transformed(const Mesh& m, const Similarity& T) {
 
 void put(std::vector<double>& p, std::size_t v, const V3& x) {
   for (int k = 0; k < 3; ++k) p[3 * v + std::size_t(k)] = x(k);
+}
+
+// For each level l and odd vertex of W^l: n(a) + n(b), n the unit area-weighted vertex normal
+// of M^l (REF's positions). Serial sums: the same bits for any thread count.
+std::vector<std::vector<double>> level_normals(const Hierarchy& h, const std::vector<double>& P) {
+  std::vector<std::vector<double>> out(h.levels.size());
+  std::vector<double> n(P.size());
+  for (std::size_t l = 0; l < h.levels.size(); ++l) {
+    const HierarchyLevel& L = h.levels[l];
+    std::fill(n.begin(), n.end(), 0.0);
+    for (std::size_t f = 0; f < L.num_faces(); ++f) {
+      const std::uint32_t* c = &L.faces[3 * f];
+      const V3 a = vec(P, c[0]), b = vec(P, c[1]), e = vec(P, c[2]);
+      const V3 fn = (b - a).cross(e - a);
+      for (int k = 0; k < 3; ++k)
+        for (int j = 0; j < 3; ++j) n[3 * std::size_t(c[k]) + std::size_t(j)] += fn(j);
+    }
+    out[l].resize(3 * L.num_odd());
+    for (std::size_t i = 0; i < L.num_odd(); ++i) {
+      V3 sum = V3::Zero();
+      for (int k = 0; k < 2; ++k) {
+        const V3 x = vec(n, L.parents[2 * i + std::size_t(k)]);
+        const double len = x.norm();
+        if (len > 0) sum += x / len;
+      }
+      put(out[l], i, sum);
+    }
+  }
+  return out;
 }
 
 // A closest point q of p is taken only within the bound and where p − q is along the surface's
@@ -294,12 +343,11 @@ void resample_level(const detail::ReferenceData& R, const SurfaceBvh& suspect, i
     const V3 m = 0.5 * (vec(out, a) + vec(out, b));
     const double edge = (vec(P, a) - vec(P, b)).norm();
     const double bound = R.options.detail_bound * edge;
-    const V3 w(W[3 * i], W[3 * i + 1], W[3 * i + 2]);
     put(out, v, m);  // unresolved: the prediction, a zero coefficient
     // A parent that found no surface sits on the prediction of coarser ones, off the surface: a
     // line from there would meet the surface at a distance that measures that error, not w.
     if (!resolved[a] || !resolved[b]) return;
-    if (!R.options.along_detail) {
+    if (R.options.mode == ResampleMode::closest) {
       const auto c = suspect.closest(&P[3 * std::size_t(v)]);
       if (accept(&P[3 * std::size_t(v)], c, bound)) {
         put(out, v, V3(c.point[0], c.point[1], c.point[2]));
@@ -307,9 +355,10 @@ void resample_level(const detail::ReferenceData& R, const SurfaceBvh& suspect, i
       }
       return;
     }
-    const double len = w.norm();
+    V3 d = R.options.mode == ResampleMode::normal_line ? vec(R.normals[std::size_t(l)], i) : V3(W[3 * i], W[3 * i + 1], W[3 * i + 2]);
+    const double len = d.norm();
     if (len > 1e-12 * edge) {
-      const V3 d = w / len;
+      d /= len;
       double t = 0;
       if (suspect.nearest_crossing(m.data(), d.data(), bound, &t)) {
         put(out, v, m + t * d);
@@ -353,6 +402,7 @@ Reference::Reference(const Stream& ref, const ReferenceOptions& options) {
     throw InputError(d->name, "", "the reference is not semi-regular: " + d->hierarchy.stop_reason);
   d->wavelets = analyze_lazy(d->hierarchy, d->mesh.positions);
   d->level = vertex_levels(d->hierarchy);
+  d->normals = level_normals(d->hierarchy, d->mesh.positions);
   d->moments = surface_moments(d->mesh);
   d->pose = compute_pose(d->mesh, {}, d->name);
   d->diagonal = bbox_diagonal(d->mesh);

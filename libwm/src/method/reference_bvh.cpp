@@ -196,11 +196,14 @@ SurfaceBvh::SurfaceBvh(const Mesh& mesh) {
   }
 }
 
-SurfaceBvh::Closest SurfaceBvh::closest(const double* p) const {
+SurfaceBvh::Closest SurfaceBvh::closest(const double* p, double max_squared) const {
   Closest best;
   best.squared = kInf;
+  if (!(max_squared > 0)) return best;
   if (nodes_.empty()) return best;
   std::uint32_t best_tri = 0;
+  bool found = false;
+  best.squared = max_squared;
   struct Entry {
     std::uint32_t node;
     double bound;
@@ -217,7 +220,8 @@ SurfaceBvh::Closest SurfaceBvh::closest(const double* p) const {
         const double* t = &tri_[9 * std::size_t(i)];
         const std::array<double, 3> q = closest_on_triangle(p, t, t + 3, t + 6);
         const double s = squared_to(p, q);
-        if (s < best.squared) {
+        if (s < best.squared || (!found && s <= best.squared)) {
+          found = true;
           best.point = q;
           best.squared = s;
           best_tri = i;
@@ -234,6 +238,10 @@ SurfaceBvh::Closest SurfaceBvh::closest(const double* p) const {
       if (dl < best.squared) stack[top++] = {l, dl};
       if (dr < best.squared) stack[top++] = {r, dr};
     }
+  }
+  if (!found) {
+    best.squared = kInf;
+    return best;
   }
   const double* t = &tri_[9 * std::size_t(best_tri)];
   double e1[3], e2[3];

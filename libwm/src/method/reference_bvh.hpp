@@ -10,6 +10,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "wm/mesh.hpp"
@@ -25,8 +26,9 @@ public:
     std::array<double, 3> normal{};  // unit normal of its triangle (zero if degenerate)
     double squared = 0.0;  // squared distance; +∞ when the mesh has no face
   };
-  // The closest point of the surface to p.
-  Closest closest(const double* p) const;
+  // The closest point of the surface to p, searched within √max_squared only (a far point visits
+  // most of the tree): squared = +∞ when there is none.
+  Closest closest(const double* p, double max_squared = std::numeric_limits<double>::infinity()) const;
 
   // The crossing of the line o + t·d (d unit) with the surface of smallest |t| with |t| ≤ bound,
   // or false when there is none. On success *t receives it.

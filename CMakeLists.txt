@@ -145,6 +145,8 @@ if(WM_BUILD_TESTS)
   wm_add_test(test_compare)
   wm_add_test(test_bulk)
   wm_add_test(test_experiments)
+  wm_add_test(test_reference)
+  add_dependencies(test_reference wm-embed wm-attack wm-detect)  # it runs the programs
   add_dependencies(test_attack wm-attack wm-normalize)  # they run the programs
   add_dependencies(test_compare wm-attack wm-compare)
   add_dependencies(test_rewrite wm-attack)

@@ -10,13 +10,15 @@
 # read against the MARKED file as REF: z of the true key (marked: must be detected; unmarked: must
 # not be), and for the unmarked copy the rate of 2,000 random keys over the threshold at
 # P_f = 1e-2 at the mark's level (one test: expected 0.01, binomial 3σ band [0.0033, 0.0167]).
-# Environment: WM_BIN (default build/), RESAMPLE (normal, detail or closest; default normal).
+# Environment: WM_BIN (default build/), RESAMPLE (normal, detail or closest; default normal),
+# REF (marked or original: which file is the reference; default marked).
 set -euo pipefail
 export LC_ALL=C
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 BIN=${WM_BIN:-$ROOT/build}
 OUT=${1:-$ROOT/results/reference.csv}
 RESAMPLE=${RESAMPLE:-normal}
+REF=${REF:-marked}
 KEY="reference pipeline key"
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
@@ -52,13 +54,15 @@ for entry in "${meshes[@]}"; do
   name=${entry%%:*} src=${entry#*:}
   "$BIN/wm-embed" -q --key "$KEY" "$src" -o "$tmp/$name.marked.obj"
   level=$("$BIN/wm-detect" -q --json --key "$KEY" "$tmp/$name.marked.obj" | jq -r .level)
+  ref=$tmp/$name.marked.obj
+  [[ $REF == original ]] && ref=$src
   for a in simplify10 simplify30 simplify50 simplify70 gltf-transform-simplify gltfpack-si0.5 gltfpack-si0.2 loop; do
     attack "$a" "$tmp/$name.marked.obj" "$tmp/m.obj"
     attack "$a" "$src" "$tmp/u.obj"
     faces=$(grep -c '^f ' "$tmp/m.obj")
-    m=$("$BIN/wm-detect" -q --json --key "$KEY" --resample "$RESAMPLE" --reference "$tmp/$name.marked.obj" "$tmp/m.obj" || true)
-    u=$("$BIN/wm-detect" -q --json --key "$KEY" --resample "$RESAMPLE" --level "$level" --pf 1e-2 --reference "$tmp/$name.marked.obj" "$tmp/u.obj" || true)
-    r=$("$BIN/wm-detect" -q --json --random-keys 2000 --resample "$RESAMPLE" --level "$level" --pf 1e-2 --reference "$tmp/$name.marked.obj" "$tmp/u.obj")
+    m=$("$BIN/wm-detect" -q --json --key "$KEY" --resample "$RESAMPLE" --reference "$ref" "$tmp/m.obj" || true)
+    u=$("$BIN/wm-detect" -q --json --key "$KEY" --resample "$RESAMPLE" --level "$level" --pf 1e-2 --reference "$ref" "$tmp/u.obj" || true)
+    r=$("$BIN/wm-detect" -q --json --random-keys 2000 --resample "$RESAMPLE" --level "$level" --pf 1e-2 --reference "$ref" "$tmp/u.obj")
     echo "$name,$a,$faces,$(jq -r '[.z,.detected,.icp_iterations,.icp_residual,.resampled]|map(tostring)|join(",")' <<<"$m"),$(jq -r .z <<<"$u"),2000,$(jq -r .rate <<<"$r")" | tee -a "$tmp/out.csv"
   done
 done

@@ -72,7 +72,7 @@ enum class ResampleMode {
 };
 
 struct ReferenceOptions {
-  std::size_t icp_samples = 4000;  // suspect area samples per refinement iteration, ≥ 16
+  std::size_t icp_samples = 4000;  // suspect area samples per refinement iteration, ≥ 256
   int icp_iterations = 60;         // most refinement iterations, ≥ 1
   double trim = 0.8;               // fraction of the pairs kept each iteration, in (0, 1]
   double base_bound = 0.02;        // base vertices: × REF's bounding-box diagonal, > 0

@@ -377,7 +377,7 @@ void resample_level(const detail::ReferenceData& R, const SurfaceBvh& suspect, i
 }  // namespace
 
 void validate(const ReferenceOptions& o) {
-  if (o.icp_samples < 16) throw UsageError("reference: icp_samples must be at least 16");
+  if (o.icp_samples < 256) throw UsageError("reference: icp_samples must be at least 256");
   if (o.icp_iterations < 1) throw UsageError("reference: icp_iterations must be at least 1");
   if (!(o.trim > 0 && o.trim <= 1)) throw UsageError("reference: trim must be in (0, 1]");
   if (!(o.base_bound > 0) || !std::isfinite(o.base_bound)) throw UsageError("reference: base_bound must be > 0");

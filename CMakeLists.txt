@@ -76,6 +76,8 @@ add_library(wm
   libwm/src/method/remesh/smooth.cpp
   libwm/src/method/remesh/remesh.cpp
   libwm/src/method/pipeline.cpp    # the recipes: pose step, whole embedding (wm/pipeline.hpp)
+  libwm/src/method/reference.cpp      # reference detection: ICP alignment, resampling on REF
+  libwm/src/method/reference_bvh.cpp
   # attack: position attacks, topology attacks
   libwm/src/attack/position.cpp
   libwm/src/attack/topology.cpp
@@ -201,6 +203,8 @@ if(WM_BUILD_TESTS)
   add_test(NAME "structure: no function over 120 lines"
            COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/function_lengths.py --max 120
                    ${CMAKE_CURRENT_SOURCE_DIR}/libwm ${CMAKE_CURRENT_SOURCE_DIR}/tools ${CMAKE_CURRENT_SOURCE_DIR}/bench)
+  wm_add_test(test_reference)
+  add_dependencies(test_reference wm-embed wm-attack wm-detect)  # it runs the programs
   add_dependencies(test_attack wm-attack wm-normalize)  # they run the programs
   add_dependencies(test_compare wm-attack wm-compare)
   add_dependencies(test_rewrite wm-attack)

@@ -52,6 +52,7 @@ add_library(wm
   libwm/src/io/ply_rewrite.cpp
   libwm/src/io/off.cpp
   libwm/src/io/stl.cpp
+  libwm/src/io/weld.cpp
   libwm/src/io/rewrite.cpp
   libwm/src/io/gltf/gltf.cpp
   libwm/src/io/gltf/asset.cpp
@@ -67,6 +68,7 @@ add_library(wm
   libwm/src/method/keymap.cpp
   libwm/src/method/embed.cpp
   libwm/src/method/detect.cpp
+  libwm/src/method/residual.cpp
   # attack: position attacks, topology attacks
   libwm/src/attack/position.cpp
   libwm/src/attack/topology.cpp

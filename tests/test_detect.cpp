@@ -82,11 +82,35 @@ std::pair<std::size_t, std::size_t> binomial_interval(std::size_t trials, double
 
 using wmtest::usage_message;
 
-wm::DetectOptions at_pf(double pf, wm::ThresholdMode mode = wm::ThresholdMode::exact) {
+wm::DetectOptions at_pf(double pf, wm::ThresholdMode mode = wm::ThresholdMode::exact,
+                        wm::Feature feature = wm::Feature::residual) {
   wm::DetectOptions o;
   o.p_false = pf;
   o.threshold = mode;
+  o.feature = feature;
   return o;
+}
+
+// The residual feature by brute force: for each coefficient, every other coefficient of another
+// map cell sorted by (d², x, y, z, modulus), the mean modulus of the first k subtracted.
+std::vector<double> brute_residual(const std::vector<double>& f, const std::vector<double>& p,
+                                   const std::vector<std::uint32_t>& c, std::size_t k) {
+  const std::size_t n = f.size();
+  std::vector<double> r(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::vector<std::tuple<double, double, double, double, double>> cand;
+    for (std::size_t j = 0; j < n; ++j) {
+      if (j == i || (c[i] != wm::kNoCell && c[j] == c[i])) continue;
+      const double dx = p[3 * j] - p[3 * i], dy = p[3 * j + 1] - p[3 * i + 1], dz = p[3 * j + 2] - p[3 * i + 2];
+      cand.emplace_back(dx * dx + dy * dy + dz * dz, p[3 * j], p[3 * j + 1], p[3 * j + 2], f[j]);
+    }
+    std::sort(cand.begin(), cand.end());
+    const std::size_t m = std::min(k, cand.size());
+    double s = 0;
+    for (std::size_t t = 0; t < m; ++t) s += std::get<4>(cand[t]);
+    r[i] = f[i] - (m ? s / double(m) : 0.0);
+  }
+  return r;
 }
 
 }  // namespace
@@ -247,7 +271,7 @@ TEST_CASE("the detector equals the direct formulas of eq. 11 and the exact varia
   // gaps between keystream chunks).
   const wm::Band band = sphere_band(4000, 31);
   for (std::uint32_t nt : {36u, 360u, 3600u}) {
-    wm::DetectOptions o = at_pf(1e-3);
+    wm::DetectOptions o = at_pf(1e-3, wm::ThresholdMode::exact, wm::Feature::modulus);
     o.map.n_theta = nt;
     o.map.n_phi = nt / 2;
     const wm::KeyMap map("direct");
@@ -299,8 +323,8 @@ TEST_CASE("calibration under H0: exact threshold hits P_f = 1e-2 over 2000 rando
   // 30,000 coefficients on the default 360x180 map: many share a cell.
   const wm::Band band = sphere_band(30000, 41);
   const std::size_t keys = 2000;
-  const wm::Detector exact(band, at_pf(1e-2));
-  const wm::Detector paper(band, at_pf(1e-2, wm::ThresholdMode::paper));
+  const wm::Detector exact(band, at_pf(1e-2, wm::ThresholdMode::exact, wm::Feature::modulus));
+  const wm::Detector paper(band, at_pf(1e-2, wm::ThresholdMode::paper, wm::Feature::modulus));
   const wm::ScanResult se = wm::scan_random_keys(exact, 2024, keys);
   const wm::ScanResult sp = wm::scan_random_keys(paper, 2024, keys);
   const auto [lo, hi] = binomial_interval(keys, 1e-2, 0.99);
@@ -335,6 +359,82 @@ TEST_CASE("calibration under H0: exact threshold hits P_f = 1e-2 over 2000 rando
   const wm::ScanResult sl = wm::scan_keys(exact, list);
   for (std::size_t i = 0; i < list.size(); ++i) CHECK(sl.z[i] == se.z[i]);
   CHECK(wm::random_key(7, 0) == "random:7:0");
+}
+
+TEST_CASE("residual feature: equals the brute-force definition, whatever the order of the coefficients") {
+  // A coarse map (many coefficients per cell, so that neighbours in the same cell must be
+  // skipped), exactly coincident points with different moduli, and points at a pole.
+  wm::Band band = sphere_band(3000, 33);
+  for (std::size_t i = 0; i < 40; ++i)  // 40 duplicates of earlier points
+    for (int k = 0; k < 3; ++k) band.points[3 * (2000 + i) + k] = band.points[3 * (7 * i) + k];
+  band.points[3 * 5 + 0] = band.points[3 * 5 + 1] = 0.0;  // on the axis: no cell, still a neighbour
+  wm::MapOptions map;
+  map.n_theta = 36;
+  map.n_phi = 18;
+  const std::vector<double> f = wm::features(band);
+  const std::vector<std::uint32_t> c = wm::band_cells(band, map);
+  for (std::size_t k : {std::size_t(1), std::size_t(8), std::size_t(20)}) {
+    const std::vector<double> r = wm::residual_features(f, band.points, c, k);
+    const std::vector<double> b = brute_residual(f, band.points, c, k);
+    std::size_t diff = 0;
+    for (std::size_t i = 0; i < r.size(); ++i) diff += r[i] != b[i];
+    INFO("k = " << k);
+    CHECK(diff == 0);
+  }
+  // Reversed order: each coefficient keeps its value (the feature is a function of the geometry).
+  const std::size_t n = f.size();
+  std::vector<double> fr(n), pr(3 * n);
+  std::vector<std::uint32_t> cr(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    fr[i] = f[n - 1 - i];
+    cr[i] = c[n - 1 - i];
+    for (int k = 0; k < 3; ++k) pr[3 * i + k] = band.points[3 * (n - 1 - i) + k];
+  }
+  const std::vector<double> r = wm::residual_features(f, band.points, c);
+  const std::vector<double> rr = wm::residual_features(fr, pr, cr);
+  std::size_t moved = 0;
+  for (std::size_t i = 0; i < n; ++i) moved += r[i] != rr[n - 1 - i];
+  CHECK(moved == 0);
+  // features(band, residual, map) is the same, and a band of one coefficient keeps its modulus.
+  CHECK(wm::features(band, wm::Feature::residual, map) == r);
+  CHECK(wm::residual_features({2.5}, {0.1, 0.2, 0.3}, {7}) == std::vector<double>{2.5});
+  CHECK_THROWS_AS(wm::residual_features({1.0}, {0.0, 0.0}, {0}), std::invalid_argument);
+  CHECK_THROWS_AS(wm::residual_features({1.0}, {0.1, 0.2, 0.3}, {0}, 0), std::invalid_argument);
+}
+
+TEST_CASE("residual feature: calibrated like the modulus, and stronger on a smooth host") {
+  // Host moduli that vary smoothly over the sphere (as real coefficients do) plus a little
+  // noise: the modulus carries the smooth field into ρ's variance, the residual removes it.
+  wm::Band band = sphere_band(30000, 43);
+  wmtest::Rng rng(44);
+  for (std::size_t i = 0; i < band.size(); ++i) {
+    const double* p = &band.points[3 * i];
+    const double m = 1e-3 * (1.0 + 0.6 * std::sin(9.0 * p[0]) * std::cos(7.0 * p[2]) + 0.05 * rng.uniform());
+    double* w = &band.w[3 * i];
+    const double len = norm3(w);
+    for (int k = 0; k < 3; ++k) w[k] *= m / len;
+  }
+  const std::size_t keys = 2000;
+  const auto [lo, hi] = binomial_interval(keys, 1e-2, 0.99);
+  for (wm::Feature feature : {wm::Feature::modulus, wm::Feature::residual}) {
+    const wm::Detector det(band, at_pf(1e-2, wm::ThresholdMode::exact, feature));
+    const wm::ScanResult sc = wm::scan_random_keys(det, 2025, keys);
+    MESSAGE(std::string(wm::to_string(feature)) << ": false alarms at P_f=1e-2 over " << keys << " keys: " << sc.over_threshold
+                                   << " (99% interval [" << lo << ", " << hi << "])");
+    CHECK(sc.over_threshold >= lo);
+    CHECK(sc.over_threshold <= hi);
+  }
+  wm::Band marked = band;
+  wm::EmbedOptions eo;
+  eo.gamma = 5e-5;
+  wm::embed(marked, "smooth", eo);
+  const double zm = wm::detect(marked, "smooth", at_pf(1e-8, wm::ThresholdMode::exact, wm::Feature::modulus)).z;
+  const double zr = wm::detect(marked, "smooth", at_pf(1e-8, wm::ThresholdMode::exact, wm::Feature::residual)).z;
+  MESSAGE("gamma 5e-5 on a smooth host: z modulus " << zm << ", residual " << zr);
+  CHECK(zr > 3.0 * zm);
+  CHECK(zr > 10.0);
+  // The other key stays unmarked for the residual too.
+  CHECK(std::fabs(wm::detect(marked, "other", at_pf(1e-8)).z) < 4.5);
 }
 
 TEST_CASE("Bonferroni: any-of-K detection at P_f/K keeps the global false-alarm rate") {

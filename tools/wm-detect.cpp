@@ -31,7 +31,7 @@ int main(int argc, char** argv) {
   wmcli::KeyOptions keys;
   wmcli::MapArgs map;
   int level = 0;
-  std::string threshold = "exact", keys_file;
+  std::string threshold = "exact", keys_file, feature = "residual", level_test = "both";
   std::size_t random_keys = 0;
   std::uint64_t seed = 1;
   bool strict = false, no_normalize = false;
@@ -43,6 +43,14 @@ int main(int argc, char** argv) {
   app.add_option("--pf", options.detect.p_false, "Target false-alarm probability")->check(CLI::Range(1e-300, 0.4999));
   app.add_option("--threshold", threshold, "exact (cells shared by several coefficients accounted for) or paper (eq. 19)")
       ->check(CLI::IsMember({"exact", "paper"}));
+  app.add_option("--feature", feature, "Feature correlated with the map: residual (modulus minus the mean of its 8 nearest "
+                                       "in other cells) or modulus (the paper's |w|)")
+      ->check(CLI::IsMember({"residual", "modulus"}))
+      ->capture_default_str();
+  app.add_option("--level-test", level_test, "Without --level: each (one test per level, Bonferroni), combined (one test "
+                                             "of all levels) or both")
+      ->check(CLI::IsMember({"each", "combined", "both"}))
+      ->capture_default_str();
   app.add_flag("--no-normalize", no_normalize, "Detect in the file's own coordinates (the paper's cropping experiment, §6.3.4)");
   app.add_flag("--strict", strict, "Strict hierarchy recovery (default: relaxed, so that cropped meshes are read)");
   auto* keys_opt = app.add_option("--keys", keys_file, "Test one key per line of FILE and report the fraction over the threshold");
@@ -78,6 +86,9 @@ int main(int argc, char** argv) {
     }
     if (!common.output.empty() || !common.out_dir.empty()) throw wm::UsageError("wm-detect writes no file: drop -o/--out-dir");
     options.detect.threshold = threshold == "paper" ? wm::ThresholdMode::paper : wm::ThresholdMode::exact;
+    options.detect.feature = feature == "modulus" ? wm::Feature::modulus : wm::Feature::residual;
+    options.levels = level_test == "each" ? wm::LevelTest::each
+                     : level_test == "combined" ? wm::LevelTest::combined : wm::LevelTest::both;
     options.detect.map = wmcli::map_options(map);
     options.normalize = !no_normalize;
     options.relaxed = !strict;
@@ -126,12 +137,18 @@ int main(int argc, char** argv) {
           << ",\"threshold\":" << wmcli::json_number(r.threshold) << ",\"z\":" << wmcli::json_number(r.z)
           << ",\"n\":" << r.n << ",\"cells\":" << r.cells << ",\"level\":" << level_json(v)
           << ",\"tests\":" << v.levels_tried << ",\"pf\":" << wmcli::json_number(options.detect.p_false)
-          << ",\"threshold_mode\":\"" << mode << "\"}";
+          << ",\"threshold_mode\":\"" << mode << "\",\"feature\":\"" << feature << "\",\"z_combined\":"
+          << (v.has_combined ? wmcli::json_number(v.combined.z) : std::string("null")) << "}";
       } else {
         char line[256];
         std::snprintf(line, sizeof line, "%-8s rho=%.6g T=%.6g z=%.3f n=%zu level=%d  ", v.detected ? "present" : "absent",
                       r.rho, r.threshold, r.z, r.n, v.level);
-        o << line << name;
+        o << line;
+        if (v.has_combined) {
+          std::snprintf(line, sizeof line, "zc=%.3f  ", v.combined.z);
+          o << line;
+        }
+        o << name;
       }
       lines[i] = o.str();
     });

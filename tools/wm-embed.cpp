@@ -141,13 +141,43 @@ int main(int argc, char** argv) {
   auto* level_opt = app.add_option("--level", level, "Level l of W^l to mark: 0 = the coarsest, -1 = the finest "
                                                      "(default: the coarsest with at least 10,000 coefficients in the "
                                                      "pole band, else the finest)");
-  app.add_option("--gamma", options.embed.gamma, "Strength γ in unit-cube units")->check(CLI::Range(0.0, 1.0));
+  app.add_option("--gamma", options.embed.gamma, "Strength γ in unit-cube units (with --mrms: the first guess)")
+      ->check(CLI::Range(0.0, 1.0));
+  std::string levels_text, split = "equal";
+  double mrms = 0.0;
+  auto* levels_opt = app.add_option("--levels", levels_text, "Mark several levels at once (e.g. --levels 2,3,4), the "
+                                                             "strength shared between them (see --split)");
+  app.add_option("--split", split, "How --levels share the strength: equal (γ/√L each) or coarse (γ_l ∝ 2^-l)")
+      ->check(CLI::IsMember({"equal", "coarse"}))
+      ->capture_default_str();
+  auto* mrms_opt = app.add_option("--mrms", mrms, "Choose γ so that the MRMS of the marked mesh is at most P % of the "
+                                                  "bounding-box diagonal (the LIRIS benchmark's budget is 0.02)")
+                       ->check(CLI::Range(1e-9, 100.0));
+  levels_opt->excludes(level_opt);
   wmcli::add_map_options(app, map);
 
   return wmcli::run(kTool, app, argc, argv, common, [&]() {
     const std::string key = wmcli::resolve_key(keys);
     options.embed.map = wmcli::map_options(map);
     if (level_opt->count()) options.level = level;
+    if (levels_opt->count()) {
+      std::stringstream in(levels_text);
+      std::string item;
+      while (std::getline(in, item, ',')) {
+        std::size_t used = 0;
+        int l = 0;
+        try {
+          l = std::stoi(item, &used);
+        } catch (const std::exception&) {
+          used = 0;
+        }
+        if (item.empty() || used != item.size()) throw wm::UsageError("--levels: '" + levels_text + "' is not a comma-separated list of levels");
+        options.levels.push_back(l);
+      }
+      if (options.levels.empty()) throw wm::UsageError("--levels: no level given");
+    }
+    options.split = split == "coarse" ? wm::LevelSplit::coarse : wm::LevelSplit::equal;
+    if (mrms_opt->count()) options.mrms_percent = mrms;
     auto inputs = wmcli::input_paths(common);
     while (common.out_dir.size() > 1 && common.out_dir.back() == '/') common.out_dir.pop_back();
     // --out-dir without --format: a mesh input is written in its own format, under its own name.
@@ -218,10 +248,11 @@ int main(int argc, char** argv) {
         if (rep.z < rep.z_needed + 2.0) {
           char line[512];
           std::snprintf(line, sizeof line,
-                        "weak mark: z = %.1f at level %d, the default detector needs z > %.1f; a larger --gamma (now %g) or a level with more coefficients gives a margin",
+                        "weak mark: z = %.1f at level %d, the default detector needs z > %.1f; a larger --gamma (now %g), --mrms, or a level with more coefficients gives a margin",
                         rep.z, rep.level, rep.z_needed, rep.gamma);
           warnings.push_back(line);
-          if (!common.quiet) console.message(std::string(kTool) + ": warning: " + name + ": " + line);
+          // Never hidden by -q: the file is written, but its mark may not be found.
+          console.message(std::string(kTool) + ": warning: " + name + ": " + line);
         }
 
         // mark_stream left the marked geometry in s.positions.
@@ -244,7 +275,11 @@ int main(int argc, char** argv) {
           o << "{\"tool\":\"wm-embed\",\"version\":\"" << WM_VERSION << "\",\"file\":" << wmcli::json_string(name)
             << ",\"status\":\"ok\",\"output\":" << wmcli::json_string(wmcli::display_name(r.output))
             << ",\"format\":\"" << wm::format_name(format) << "\""
-            << ",\"level\":" << rep.level << ",\"gamma\":" << wmcli::json_number(rep.gamma)
+            << ",\"level\":" << rep.level << ",\"gamma\":" << wmcli::json_number(rep.gamma) << ",\"levels\":[";
+          for (std::size_t k = 0; k < rep.levels.size(); ++k) o << (k ? "," : "") << rep.levels[k];
+          o << "],\"gammas\":[";
+          for (std::size_t k = 0; k < rep.gammas.size(); ++k) o << (k ? "," : "") << wmcli::json_number(rep.gammas[k]);
+          o << "],\"weak\":" << (rep.z < rep.z_needed + 2.0 ? "true" : "false")
             << ",\"coefficients_marked\":" << rep.counts.marked << ",\"coefficients_along_normal\":" << rep.counts.along_normal
             << ",\"coefficients_clamped\":" << rep.counts.clamped << ",\"z\":" << wmcli::json_number(rep.z)
             << ",\"z_needed\":" << wmcli::json_number(rep.z_needed) << ",\"primitives_marked\":" << rep.components_marked

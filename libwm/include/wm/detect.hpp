@@ -2,7 +2,7 @@
 //
 // Paper §5 (eqs. 11-19), design.md §9, algorithms.md §6. Over the coefficients of the band whose
 // application point lies in the pole band (n of them, cell c(i) = cell_of_point(p_i)):
-//     ρ   = (1/n) Σ_i f_i · d_c(i)                  (eq. 11; f_i = |w_i| today, see features())
+//     ρ   = (1/n) Σ_i f_i · d_c(i)                  (eq. 11; f_i the feature, see Feature)
 //         = (1/n) Σ_c S_c · d_c,  S_c = Σ_{i in cell c} f_i
 //     σ_ρ² = (1/3) Σ_c S_c² / n²                     (exact under key randomness, shared cells)
 //         or (1/3) Σ_i f_i² / n²                     (the paper's eq. 19, ThresholdMode::paper)
@@ -27,6 +27,20 @@
 
 namespace wm {
 
+// The per-coefficient feature f_i correlated with the map (docs/detection.md).
+// - modulus: f_i = |w_i|, the paper's eq. 11.
+// - residual: f_i = |w_i| − (1/k)·Σ_{j in N(i)} |w_j|, N(i) the k = kResidualNeighbours nearest
+//   application points of the band (Euclidean, normalized frame) whose map cell differs from
+//   c(i), ties broken by (x, y, z, |w_j|). The host's smooth modulus field cancels while the
+//   mark γ·d_c(i) stays whole (no neighbour shares its map value). N(i) depends on the mesh and
+//   the map geometry only, never on the key, so the exact variance below holds unchanged.
+// The embedder is the same for both: a mark made for one is read by the other.
+enum class Feature { modulus, residual };
+const char* to_string(Feature feature);  // "modulus" / "residual"
+
+// Neighbours of the residual feature.
+inline constexpr std::size_t kResidualNeighbours = 8;
+
 enum class ThresholdMode {
   exact,  // σ_ρ from the cell sums S_c (default; design.md §9)
   paper,  // σ_ρ from eq. 19, which ignores shared cells and so over-alarms (paper Table 2)
@@ -36,6 +50,7 @@ const char* to_string(ThresholdMode mode);  // "exact" / "paper"
 struct DetectOptions {
   double p_false = 1e-8;                          // target false-alarm probability, in (0, 0.5)
   ThresholdMode threshold = ThresholdMode::exact;
+  Feature feature = Feature::residual;            // f_i of eq. 11
   MapOptions map;                                 // must equal the embedder's map options
 };
 
@@ -54,10 +69,26 @@ struct DetectResult {
   bool detected = false;    // ρ > T
 };
 
-// The per-coefficient feature f_i of eq. 11, for every coefficient of the band (in or out of
-// the pole band): the paper's |w_i| today. This is the ONE place that defines the feature; the
-// planned residual feature (design.md §9) replaces its body and keeps the exact variance.
+// The paper's feature |w_i| (eq. 11) for every coefficient of the band (in or out of the pole
+// band). Throws std::invalid_argument unless band.w holds 3 doubles per coefficient.
 std::vector<double> features(const Band& band);
+
+// The map cell of every application point of the band (cell_of_point; kNoCell outside the pole
+// band). Throws std::invalid_argument unless band.points holds 3 doubles per coefficient.
+std::vector<std::uint32_t> band_cells(const Band& band, const MapOptions& map);
+
+// The residual of Feature::residual from moduli (one per coefficient), points (3 per
+// coefficient) and cells (band_cells): entries with kNoCell are computed too (they serve as
+// neighbours, and the detector ignores their own value). Fewer than k candidates in other cells:
+// the mean over those there are; none: the modulus itself. Exact k-nearest search on a uniform
+// grid; the result does not depend on the thread count or on the order of the coefficients
+// (up to the order of exactly coincident points with equal moduli, which give equal values).
+// Throws std::invalid_argument if the sizes do not match or k == 0.
+std::vector<double> residual_features(const std::vector<double>& moduli, const std::vector<double>& points,
+                                      const std::vector<std::uint32_t>& cells, std::size_t k = kResidualNeighbours);
+
+// The feature `feature` of every coefficient of the band: features(band) or its residual.
+std::vector<double> features(const Band& band, Feature feature, const MapOptions& map);
 
 // erfc⁻¹ (boost::math::erfc_inv), z in (0, 2); throws std::domain_error/std::overflow_error
 // outside.
@@ -73,12 +104,15 @@ double bonferroni(double p_false, std::size_t tests);
 
 class Detector {
 public:
-  // Band: w and points are used (normals ignored, may be empty). Throws wm::UsageError for bad
-  // options, std::invalid_argument if w and points do not both hold 3 doubles per coefficient.
+  // Band: w and points are used (normals ignored, may be empty); the feature is options.feature.
+  // Throws wm::UsageError for bad options, std::invalid_argument if w and points do not both
+  // hold 3 doubles per coefficient.
   explicit Detector(const Band& band, const DetectOptions& options = {});
 
   // From per-coefficient features and cells (cell_of_point, kNoCell = not in the band); the
-  // two vectors have one entry per coefficient. Cells must be < map_cells(options.map).
+  // two vectors have one entry per coefficient. Cells must be < map_cells(options.map). The
+  // features are used as given (options.feature is not applied): this is also how a combined
+  // statistic over several bands is built (features scaled per band, cells of one map).
   Detector(const std::vector<double>& features, const std::vector<std::uint32_t>& cells,
            const DetectOptions& options = {});
 

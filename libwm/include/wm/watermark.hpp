@@ -71,42 +71,82 @@ LevelBand make_band(const Stream& stream, int level, const MapOptions& map, bool
 // design.md §8: the coarsest level whose band has ≥ kDefaultLevelCoefficients, else the finest.
 int default_level(const Stream& stream, const MapOptions& map);
 
+// How several marked levels share the strength (docs/embedding.md "Several levels"): γ_l =
+// γ·s_l with Σ s_l² = 1, so that the distortions of the levels (independent in sign) add up to
+// about that of one level marked at γ.
+// - equal: s_l = 1/√L;
+// - coarse: s_l ∝ 2^(−l) over the levels marked, more strength where smoothing hurts less.
+enum class LevelSplit { equal, coarse };
+const char* to_string(LevelSplit split);  // "equal" / "coarse"
+
+// The default budget of MarkOptions::mrms_percent in the documentation and the tools: the LIRIS
+// benchmark's geometric constraint, MRMS ≤ 0.02 % of the bounding-box diagonal.
+inline constexpr double kDefaultMrmsPercent = 0.02;
+
 struct MarkOptions {
   std::optional<int> level;  // default: default_level
+  // Several levels marked at once (each as resolve_level reads it); non-empty: replaces `level`.
+  std::vector<int> levels;
+  LevelSplit split = LevelSplit::equal;
+  // γ chosen so that the MRMS of the marked mesh against the input (compare.hpp, 20,000 seeded
+  // samples a direction) is this percentage of the input's bounding-box diagonal, at most:
+  // embed.gamma is the first guess, then scaled (displacement is linear in γ but for the
+  // clamped moduli), the largest γ tried within the budget is kept. Unset: embed.gamma as given.
+  std::optional<double> mrms_percent;
   EmbedOptions embed;
 };
 
 struct MarkReport {
-  int level = 0;
-  double gamma = 0.0;
-  EmbedCounts counts;
+  int level = 0;              // the (first) level marked
+  double gamma = 0.0;         // γ of the strength budget (one level: its γ)
+  std::vector<int> levels;    // every level marked, increasing
+  std::vector<double> gammas; // γ_l of each of them
+  double mrms_percent = -1.0; // MRMS reached (percent of the diagonal); −1 when not measured
+  EmbedCounts counts;         // summed over the levels marked
   std::size_t components_marked = 0, components_skipped = 0, components_outside = 0;
   // The mark read back at once, in the embedder's frame (the exact-threshold z of eq. 11 over
   // the marked band): what an unattacked copy shows a detector, up to the small drift of
-  // re-normalization. z_needed is what the default detector asks for, τ(P_f / J) with
-  // P_f = 1e-8 over its tests: the levels with a usable band × the frame variants of the pose
-  // (exact for an asymmetric shape; for a symmetric one a variant can move a few coefficients
-  // across the pole band's edge, so the detector may count a level more or less).
+  // re-normalization: the default detector's tests (every level, and the combined test) read in
+  // the embedder's frame, the best z. z_needed is what the default detector asks for, τ(P_f / J)
+  // with P_f = 1e-8 over its tests: (the levels with a usable band, plus the combined test) ×
+  // the frame variants of the pose (exact for an asymmetric shape; for a symmetric one a variant
+  // can move a few coefficients across the pole band's edge, so the detector may count a level
+  // more or less).
   double z = 0.0, z_needed = 0.0;
 };
 
-// Marks the coefficients of the chosen level in place, synthesizes the stream's positions from
-// them (so that the stream holds the marked geometry), and records the parameters (never the
-// key) in stream.mark. Requires stream.hierarchy and stream.pose (InputError otherwise).
+// Marks the coefficients of the chosen level(s) in place, synthesizes the stream's positions
+// from them (so that the stream holds the marked geometry), and records the parameters (never
+// the key) in stream.mark (several levels: the first level and its γ). Requires
+// stream.hierarchy and stream.pose (InputError otherwise); UsageError for a level out of range,
+// a level given twice, or an MRMS budget that is not positive and finite.
 MarkReport mark_stream(Stream& stream, std::string_view key, const MarkOptions& options);
 
+// How the levels are tested when no level is given (docs/detection.md "Several levels"):
+// - each: one test per level (the paper's statistic per level), P_f shared by Bonferroni;
+// - combined: one test of all levels together, Z = Σ_l z_l / σ(Σ_l z_l), whose variance under
+//   key randomness is exact (the levels share the map's cells: Σ_c (Σ_l S_lc/(n_l·σ_l))² / 3);
+// - both: the tests of `each` and the combined one, P_f shared by Bonferroni over all of them.
+// With one level (or --level) every mode is the single test of that level.
+enum class LevelTest { each, combined, both };
+const char* to_string(LevelTest mode);  // "each" / "combined" / "both"
+
 struct DetectStreamOptions {
-  std::optional<int> level;   // default: every level, Bonferroni
-  DetectOptions detect;       // P_f, threshold mode, map
+  std::optional<int> level;   // default: every level, tested as `levels` says
+  DetectOptions detect;       // P_f, threshold mode, feature, map
+  LevelTest levels = LevelTest::both;
   bool normalize = true;      // false: the file's own coordinates (paper §6.3.4)
   bool relaxed = true;        // relaxed hierarchy, so that cropped meshes are read
 };
 
 struct Verdict {
-  DetectResult result;        // of the reported level (the best z among the levels tried)
-  int level = -1;             // -1: no level had a usable band
-  std::size_t levels_tried = 0;  // tests made: levels × frame variants (the Bonferroni factor)
-  bool detected = false;      // some level tried has ρ > T at P_f / levels_tried
+  DetectResult result;        // of the reported level (the best z among the per-level tests)
+  int level = -1;             // -1: no level had a usable band (or only the combined test ran)
+  DetectResult combined;      // the combined test of the best frame variant (zero if none ran)
+  bool has_combined = false;  // a combined test ran
+  std::size_t levels_tried = 0;  // tests made: per-level tests × frame variants, plus the
+                                 // combined tests (the Bonferroni factor)
+  bool detected = false;      // some test has ρ > T at P_f / levels_tried
 };
 
 // Everything that does not depend on the key, computed once: normalization, hierarchy,
@@ -117,15 +157,19 @@ public:
   // or coefficients in it are ignored and recomputed as the options say.
   StreamDetector(const Stream& stream, const DetectStreamOptions& options);
   Verdict detect(std::string_view key) const;
-  // The level of each test (a level appears once per frame variant).
+  // The level of each per-level test (a level appears once per frame variant); empty in
+  // LevelTest::combined mode when the combined test replaces them.
   const std::vector<int>& levels() const { return levels_; }
   std::size_t tests() const { return tests_; }
   int depth() const { return depth_; }
 
 private:
+  void build_tests(const std::vector<std::vector<LevelBand>>& bands, const DetectStreamOptions& options);
+
   std::vector<int> levels_;
   std::size_t tests_ = 0;
   std::vector<Detector> detectors_;
+  std::vector<Detector> combined_;  // one per frame variant with at least two levels
   int depth_ = 0;
 };
 

@@ -39,11 +39,14 @@ std::string pf_text(double p) {
 
 const char* to_string(ThresholdMode mode) { return mode == ThresholdMode::paper ? "paper" : "exact"; }
 
+const char* to_string(Feature feature) { return feature == Feature::modulus ? "modulus" : "residual"; }
+
 void validate(const DetectOptions& o) {
   if (!(o.p_false > 0.0 && o.p_false < 0.5))
     throw UsageError("pf: the false-alarm probability must be in (0, 0.5) (got " + pf_text(o.p_false) + ")");
   if (o.threshold != ThresholdMode::exact && o.threshold != ThresholdMode::paper)
     throw UsageError("threshold: unknown threshold mode");
+  if (o.feature != Feature::modulus && o.feature != Feature::residual) throw UsageError("feature: unknown feature");
   validate(o.map);
 }
 
@@ -56,6 +59,21 @@ std::vector<double> features(const Band& band) {
     f[i] = std::sqrt(wi[0] * wi[0] + wi[1] * wi[1] + wi[2] * wi[2]);  // |w_i|, eq. 11
   });
   return f;
+}
+
+std::vector<std::uint32_t> band_cells(const Band& band, const MapOptions& map) {
+  if (band.points.size() % 3 != 0) throw std::invalid_argument("detect: band.points does not hold 3 doubles per coefficient");
+  std::vector<std::uint32_t> c(band.points.size() / 3);
+  const double* pts = band.points.data();
+  detail::parallel_for(c.size(), [&](std::size_t i) { c[i] = cell_of_point(pts + 3 * i, map); });
+  return c;
+}
+
+std::vector<double> features(const Band& band, Feature feature, const MapOptions& map) {
+  std::vector<double> f = features(band);
+  if (feature == Feature::modulus) return f;
+  if (band.points.size() != band.w.size()) throw std::invalid_argument("detect: band.points and band.w differ in size");
+  return residual_features(f, band.points, band_cells(band, map));
 }
 
 double erfc_inv(double z) { return boost::math::erfc_inv(z); }
@@ -77,10 +95,9 @@ Detector::Detector(const Band& band, const DetectOptions& options) : options_(op
   validate(options_);
   if (band.points.size() != band.w.size())
     throw std::invalid_argument("detect: band.points and band.w differ in size");
-  const std::vector<double> f = features(band);
-  std::vector<std::uint32_t> c(band.size());
-  const double* pts = band.points.data();
-  detail::parallel_for(c.size(), [&](std::size_t i) { c[i] = cell_of_point(pts + 3 * i, options_.map); });
+  const std::vector<std::uint32_t> c = band_cells(band, options_.map);
+  std::vector<double> f = features(band);
+  if (options_.feature == Feature::residual) f = residual_features(f, band.points, c);
   build(f, c);
 }
 

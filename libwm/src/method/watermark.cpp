@@ -5,11 +5,15 @@
 #include <cmath>
 
 #include "core/parallel.hpp"
+#include "wm/compare.hpp"
 #include "wm/error.hpp"
 
 namespace wm {
 
 namespace {
+
+constexpr std::size_t kMrmsSamples = 20000;  // area samples a direction for the MRMS budget
+constexpr int kMrmsAttempts = 4;
 
 Mesh current_mesh(const Stream& s) {
   Mesh m;
@@ -159,47 +163,192 @@ int default_level(const Stream& s, const MapOptions& map) {
   return J - 1;
 }
 
-MarkReport mark_stream(Stream& s, std::string_view key, const MarkOptions& options) {
-  validate(options.embed);
-  if (!s.hierarchy) throw InputError(s.source.name, "", "stream has no coefficients: run wm-analyze first");
-  // γ and the map cells are defined in the normalized frame (design.md §4, §8): a mark made in
-  // the file's own coordinates would not be found by a normalizing detector.
-  if (!s.pose)
-    throw InputError(s.source.name, "", "stream is not normalized: run wm-normalize before wm-analyze, or give wm-embed the mesh file");
+namespace {
+
+// The tests of the default detector on the bands of one frame (`vb`, the usable levels):
+// per-level detectors (levels, each) and the combined one (combined), as `mode` says; returns
+// the number of tests made.
+std::size_t add_tests(const std::vector<LevelBand>& vb, LevelTest mode, const DetectOptions& o, std::vector<int>& levels,
+                      std::vector<Detector>& each, std::vector<Detector>& combined) {
+  const bool comb = vb.size() >= 2 && mode != LevelTest::each;
+  const bool per_level = vb.size() == 1 || mode != LevelTest::combined;
+  // The combined detector's features are f_i / (n_l·σ_l): its correlation is Σ_l z_l, and its
+  // exact variance is over the cells that the levels share.
+  std::vector<double> all_f;
+  std::vector<std::uint32_t> all_c;
+  for (const LevelBand& b : vb) {
+    const std::vector<std::uint32_t> c = band_cells(b.band, o.map);
+    const std::vector<double> f = features(b.band, o.feature, o.map);
+    Detector d(f, c, o);
+    if (comb && d.n() > 0 && d.sigma() > 0.0) {
+      const double scale = 1.0 / (double(d.n()) * d.sigma());
+      for (double fi : f) all_f.push_back(fi * scale);
+      all_c.insert(all_c.end(), c.begin(), c.end());
+    }
+    if (per_level) {
+      levels.push_back(b.level);
+      each.push_back(std::move(d));
+    }
+  }
+  if (comb) combined.emplace_back(all_f, all_c, o);
+  return (per_level ? vb.size() : 0) + (comb ? 1 : 0);
+}
+
+// Tests the default detector makes on a stream, counted without building them.
+std::size_t count_tests(std::size_t usable_levels, LevelTest mode) {
+  if (usable_levels <= 1) return usable_levels;
+  return mode == LevelTest::each ? usable_levels : mode == LevelTest::combined ? 1 : usable_levels + 1;
+}
+
+// The levels to mark, increasing and distinct.
+std::vector<int> levels_to_mark(const Stream& s, const MarkOptions& options) {
+  std::vector<int> out;
+  if (options.levels.empty()) {
+    out.push_back(options.level ? resolve_level(*options.level, s.hierarchy->depth(), s.source.name)
+                                : default_level(s, options.embed.map));
+    return out;
+  }
+  for (int l : options.levels) out.push_back(resolve_level(l, s.hierarchy->depth(), s.source.name));
+  std::sort(out.begin(), out.end());
+  if (std::adjacent_find(out.begin(), out.end()) != out.end())
+    throw UsageError((s.source.name.empty() ? "" : s.source.name + ": ") + "--levels names a level twice");
+  return out;
+}
+
+// γ_l of each level for the budget γ (LevelSplit).
+std::vector<double> split_gamma(const std::vector<int>& levels, double gamma, LevelSplit split) {
+  std::vector<double> w(levels.size(), 1.0);
+  if (split == LevelSplit::coarse)
+    for (std::size_t i = 0; i < levels.size(); ++i) w[i] = std::ldexp(1.0, levels.front() - levels[i]);
+  double sum2 = 0.0;
+  for (double x : w) sum2 += x * x;
+  for (double& x : w) x = gamma * x / std::sqrt(sum2);
+  return w;
+}
+
+// Marks `levels` at `gamma` (split) and reads the mark back as the default detector would.
+MarkReport mark_levels(Stream& s, std::string_view key, const MarkOptions& options, const std::vector<int>& levels,
+                       double gamma) {
   MarkReport rep;
-  rep.level = options.level ? resolve_level(*options.level, s.hierarchy->depth(), s.source.name)
-                            : default_level(s, options.embed.map);
-  rep.gamma = options.embed.gamma;
-  LevelBand b = make_band(s, rep.level, options.embed.map, true);
-  rep.counts = embed(b.band, key, options.embed);
-  DetectOptions self;
-  self.map = options.embed.map;
-  rep.z = detect(b.band, key, self).z;
-  // Counted as StreamDetector counts its tests: the levels with a usable band × the frame
-  // variants of the pose.
-  std::size_t variants = 1, levels = 0;
+  rep.levels = levels;
+  rep.level = levels.front();
+  rep.gamma = gamma;
+  rep.gammas = split_gamma(levels, gamma, options.split);
+  // 1. Each level: its band, the modulation, the coefficients written back.
+  for (std::size_t k = 0; k < levels.size(); ++k) {
+    LevelBand b = make_band(s, levels[k], options.embed.map, true);
+    EmbedOptions eo = options.embed;
+    eo.gamma = rep.gammas[k];
+    const EmbedCounts c = embed(b.band, key, eo);
+    rep.counts.marked += c.marked;
+    rep.counts.skipped += c.skipped;
+    rep.counts.along_normal += c.along_normal;
+    rep.counts.clamped += c.clamped;
+    rep.counts.no_normal += c.no_normal;
+    if (k == 0) {
+      rep.components_marked = b.components_used;
+      rep.components_skipped = b.components_skipped;
+      rep.components_outside = b.components_outside;
+    }
+    std::vector<double>& W = s.wavelets.levels[std::size_t(levels[k])];
+    for (std::size_t j = 0; j < b.coefficient.size(); ++j)
+      for (int i = 0; i < 3; ++i) W[3 * b.coefficient[j] + i] = b.band.w[3 * j + i];
+  }
+  // 2. The marked geometry: the stream's positions always hold its current geometry (coarser
+  //    levels do not move).
+  synthesize_lazy(*s.hierarchy, s.wavelets, s.positions, rep.level);
+  // 3. The mark read back in the embedder's frame by the default detector's tests; its tests
+  //    counted as StreamDetector counts them (× the frame variants of the pose).
+  DetectStreamOptions dso;
+  dso.detect.map = options.embed.map;
+  std::vector<LevelBand> bands;
+  for (int l = 0; l < s.hierarchy->depth(); ++l) {
+    LevelBand b = make_band(s, l, options.embed.map, false);
+    if (b.band.size() > 0) bands.push_back(std::move(b));
+  }
+  std::size_t variants = 1;
   for (const ComponentPose& cp : s.pose->components) variants = std::max(variants, frame_variants(cp).size());
-  for (int l = 0; l < s.hierarchy->depth(); ++l)
-    levels += l == rep.level || make_band(s, l, options.embed.map, false).band.size() > 0;
-  rep.z_needed = z_threshold(bonferroni(self.p_false, levels * variants));
-  rep.components_marked = b.components_used;
-  rep.components_skipped = b.components_skipped;
-  rep.components_outside = b.components_outside;
-  std::vector<double>& W = s.wavelets.levels[std::size_t(rep.level)];
-  for (std::size_t j = 0; j < b.coefficient.size(); ++j)
-    for (int k = 0; k < 3; ++k) W[3 * b.coefficient[j] + k] = b.band.w[3 * j + k];
+  const std::size_t tests = variants * count_tests(bands.size(), dso.levels);
+  DetectOptions o = dso.detect;
+  o.p_false = bonferroni(dso.detect.p_false, std::max<std::size_t>(tests, 1));
+  std::vector<int> tested;
+  std::vector<Detector> each, combined;
+  add_tests(bands, dso.levels, o, tested, each, combined);
+  const KeyMap map(key);
+  rep.z = 0.0;
+  bool first = true;
+  for (const Detector& d : each) {
+    const double z = d.detect(map).z;
+    rep.z = first ? z : std::max(rep.z, z);
+    first = false;
+  }
+  for (const Detector& d : combined) rep.z = first ? d.detect(map).z : std::max(rep.z, d.detect(map).z);
+  rep.z_needed = z_threshold(o.p_false);
+  // 4. The record (never the key).
   MarkRecord m;
   m.level = rep.level;
-  m.gamma = rep.gamma;
+  m.gamma = rep.gammas.front();
   m.n_theta = options.embed.map.n_theta;
   m.n_phi = options.embed.map.n_phi;
   m.pole_band_deg = options.embed.map.pole_band_deg;
   m.coefficients_marked = rep.counts.marked;
   s.mark = m;
-  // The stream's positions always hold its current geometry: a marked stream read by any tool
-  // (wm-detect, wm-analyze, wm-normalize) is the marked mesh. Coarser levels do not move.
-  synthesize_lazy(*s.hierarchy, s.wavelets, s.positions, rep.level);
   return rep;
+}
+
+// MRMS (percent of the diagonal) of the stream's geometry against `before`, in the source pose.
+double mrms_of(const Stream& s, const std::vector<double>& before) {
+  CompareOptions co;
+  co.samples = kMrmsSamples;
+  return compare_meshes(Mesh{before, s.source.mesh.faces}, Mesh{positions_in_source_pose(s), s.source.mesh.faces}, co,
+                        s.source.name, s.source.name)
+      .mrms_percent;
+}
+
+}  // namespace
+
+const char* to_string(LevelSplit split) { return split == LevelSplit::coarse ? "coarse" : "equal"; }
+
+MarkReport mark_stream(Stream& s, std::string_view key, const MarkOptions& options) {
+  validate(options.embed);
+  if (options.mrms_percent && !(*options.mrms_percent > 0.0 && std::isfinite(*options.mrms_percent)))
+    throw UsageError("mrms: the distortion budget must be a positive percentage");
+  if (!s.hierarchy) throw InputError(s.source.name, "", "stream has no coefficients: run wm-analyze first");
+  // γ and the map cells are defined in the normalized frame (design.md §4, §8): a mark made in
+  // the file's own coordinates would not be found by a normalizing detector.
+  if (!s.pose)
+    throw InputError(s.source.name, "", "stream is not normalized: run wm-normalize before wm-analyze, or give wm-embed the mesh file");
+  const std::vector<int> levels = levels_to_mark(s, options);
+  if (!options.mrms_percent) return mark_levels(s, key, options, levels, options.embed.gamma);
+
+  // The distortion budget: displacement is linear in γ (but for clamped moduli), so γ is scaled
+  // by budget / MRMS, a little under, until it lands within 1 % below the budget; the largest γ
+  // tried within the budget is kept.
+  const double budget = *options.mrms_percent;
+  const std::vector<double> before = positions_in_source_pose(s);
+  double gamma = options.embed.gamma > 0.0 ? options.embed.gamma : EmbedOptions{}.gamma;
+  std::optional<Stream> best;
+  MarkReport best_rep;
+  for (int attempt = 0; attempt < kMrmsAttempts; ++attempt) {
+    Stream t = s;
+    MarkReport rep = mark_levels(t, key, options, levels, gamma);
+    rep.mrms_percent = mrms_of(t, before);
+    if (rep.mrms_percent <= budget && (!best || gamma > best_rep.gamma)) {
+      best = std::move(t);
+      best_rep = rep;
+    }
+    if (!(rep.mrms_percent > 0.0)) break;  // nothing moves (no coefficient in the pole band)
+    if (rep.mrms_percent <= budget && rep.mrms_percent >= 0.99 * budget) break;
+    gamma *= 0.995 * budget / rep.mrms_percent;
+  }
+  if (!best) {  // every γ tried overshot: the last scale-down, kept whatever it gives
+    Stream t = s;
+    best_rep = mark_levels(t, key, options, levels, gamma);
+    best_rep.mrms_percent = mrms_of(t, before);
+    best = std::move(t);
+  }
+  s = std::move(*best);
+  return best_rep;
 }
 
 StreamDetector::StreamDetector(const Stream& input, const DetectStreamOptions& options) {
@@ -246,11 +395,7 @@ StreamDetector::StreamDetector(const Stream& input, const DetectStreamOptions& o
       variants = std::max(variants, frames.back().size());
     }
   }
-  struct Entry {
-    int level;
-    LevelBand band;
-  };
-  std::vector<Entry> entries;
+  std::vector<std::vector<LevelBand>> bands(variants);  // bands[v]: the usable levels of variant v
   const std::vector<double> base_positions = s.positions;
   for (std::size_t v = 0; v < variants; ++v) {
     if (v > 0) {
@@ -267,22 +412,28 @@ StreamDetector::StreamDetector(const Stream& input, const DetectStreamOptions& o
     }
     for (int l : candidates) {
       LevelBand b = make_band(s, l, options.detect.map, false);
-      if (b.band.size() > 0) entries.push_back({l, std::move(b)});
+      if (b.band.size() > 0) bands[v].push_back(std::move(b));
     }
   }
+  build_tests(bands, options);
+}
+
+const char* to_string(LevelTest mode) {
+  return mode == LevelTest::each ? "each" : mode == LevelTest::combined ? "combined" : "both";
+}
+
+void StreamDetector::build_tests(const std::vector<std::vector<LevelBand>>& bands, const DetectStreamOptions& options) {
+  tests_ = 0;
+  for (const auto& vb : bands) tests_ += count_tests(vb.size(), options.levels);
   DetectOptions o = options.detect;
-  if (!entries.empty()) o.p_false = bonferroni(options.detect.p_false, entries.size());
-  for (const Entry& e : entries) {
-    levels_.push_back(e.level);
-    detectors_.emplace_back(e.band.band, o);
-  }
-  tests_ = entries.size();
+  if (tests_ > 0) o.p_false = bonferroni(options.detect.p_false, tests_);
+  for (const auto& vb : bands) add_tests(vb, options.levels, o, levels_, detectors_, combined_);
 }
 
 Verdict StreamDetector::detect(std::string_view key) const {
   Verdict v;
   v.levels_tried = tests_;
-  if (levels_.empty()) return v;
+  if (tests_ == 0) return v;
   KeyMap map(key);
   bool first = true;
   for (std::size_t i = 0; i < detectors_.size(); ++i) {
@@ -295,7 +446,12 @@ Verdict StreamDetector::detect(std::string_view key) const {
       first = false;
     }
   }
-  v.detected = v.result.detected;
+  for (std::size_t i = 0; i < combined_.size(); ++i) {
+    DetectResult r = combined_[i].detect(map);
+    if (i == 0 || r.z > v.combined.z) v.combined = r;
+  }
+  v.has_combined = !combined_.empty();
+  v.detected = v.result.detected || (v.has_combined && v.combined.detected);
   return v;
 }
 

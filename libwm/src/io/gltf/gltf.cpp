@@ -4,7 +4,8 @@
 // Read: every triangle primitive (mode 4, or strips and fans turned into triangles) of every
 // mesh. Source vertices are the elements of each distinct POSITION accessor used by such a
 // primitive, accessors in index order (Draco: the decoded points). Vertices split at UV or normal
-// seams are welded by exact position, per accessor, so that the topology is visible. Node
+// seams are welded by exact position, per accessor, so that the topology is visible, but a vertex
+// whose ring the index buffer closes stays whole (io/weld.hpp: quantized copies). Node
 // transforms are ignored: the mesh is in the coordinates stored in the accessors (design.md §4).
 // A triangle that repeats a vertex after welding is left out of the mesh (it stays in the file)
 // with a warning. Points and lines are passed through untouched.
@@ -25,6 +26,7 @@
 
 #include "io/formats.hpp"
 #include "io/gltf/gltf.hpp"
+#include "io/weld.hpp"
 #include "wm/error.hpp"
 #include "wm/gltf.hpp"
 
@@ -53,57 +55,6 @@ struct PositionSource {
 
 struct GltfLayout : detail::SourceLayout {
   std::vector<PositionSource> sources;
-};
-
-// Welds by exact position (-0.0 equals 0.0) with open addressing on flat arrays.
-class Welder {
-public:
-  Welder(std::vector<double>& positions, std::size_t expected) : pos_(positions), base_(positions.size() / 3) {
-    std::size_t cap = 64;
-    while (cap < 2 * expected) cap *= 2;
-    table_.assign(cap, 0);
-  }
-  std::uint32_t add(const double* p) {
-    if (2 * (count_ + 1) > table_.size()) grow();
-    std::size_t h = hash(p) & (table_.size() - 1);
-    for (;;) {
-      std::uint32_t e = table_[h];
-      if (e == 0) break;
-      const double* q = &pos_[3 * (base_ + e - 1)];
-      if (q[0] == p[0] && q[1] == p[1] && q[2] == p[2]) return static_cast<std::uint32_t>(base_ + e - 1);
-      h = (h + 1) & (table_.size() - 1);
-    }
-    table_[h] = static_cast<std::uint32_t>(++count_);
-    pos_.insert(pos_.end(), p, p + 3);
-    return static_cast<std::uint32_t>(base_ + count_ - 1);
-  }
-
-private:
-  static std::uint64_t bits(double v) {
-    v += 0.0;
-    std::uint64_t u;
-    std::memcpy(&u, &v, 8);
-    return u;
-  }
-  static std::size_t hash(const double* p) {
-    std::uint64_t h = bits(p[0]) * 0x9E3779B97F4A7C15ull;
-    h = (h ^ (h >> 29) ^ bits(p[1])) * 0xBF58476D1CE4E5B9ull;
-    h = (h ^ (h >> 32) ^ bits(p[2])) * 0x94D049BB133111EBull;
-    return std::size_t(h ^ (h >> 31));
-  }
-  void grow() {
-    std::vector<std::uint32_t> old(table_.size() * 2, 0);
-    old.swap(table_);
-    for (std::uint32_t e : old)
-      if (e) {
-        std::size_t h = hash(&pos_[3 * (base_ + e - 1)]) & (table_.size() - 1);
-        while (table_[h]) h = (h + 1) & (table_.size() - 1);
-        table_[h] = e;
-      }
-  }
-  std::vector<double>& pos_;
-  std::size_t base_, count_ = 0;
-  std::vector<std::uint32_t> table_;
 };
 
 const char* component_name(int t) {
@@ -267,7 +218,8 @@ void read_gltf(Document& doc, const ReadOptions& options) {
   std::map<long, gltf::DracoData> draco_cache;
   std::map<std::size_t, std::size_t> source_index;  // accessor -> index in layout->sources
   std::size_t next_source = 0;
-  std::vector<double> values;
+  std::vector<double> values, elements;  // elements: the positions of every source vertex
+  std::vector<std::size_t> group_first;  // first source vertex of each accessor
   for (auto& [acc_index, s] : by_accessor) {
     const std::string place = gltf::place_of("accessor", acc_index);
     const Json& acc = gltf::object_at(accessors, acc_index, file, place);
@@ -329,14 +281,19 @@ void read_gltf(Document& doc, const ReadOptions& options) {
     next_source += s.count;
     if (next_source > 0xFFFFFFFFull) throw InputError(file, place, "too many vertices");
 
-    Welder welder(doc.mesh.positions, s.count);
-    doc.welded_of_source.reserve(next_source);
-    for (std::size_t e = 0; e < s.count; ++e) doc.welded_of_source.push_back(welder.add(&values[3 * e]));
+    group_first.push_back(s.first);  // welded in step 5 (io/weld.hpp)
+    elements.insert(elements.end(), values.begin(), values.begin() + std::ptrdiff_t(3 * s.count));
     source_index[acc_index] = layout->sources.size();
     layout->sources.push_back(s);
   }
 
-  // 4. Faces, in primitive order.
+  // 4. Faces, in primitive order, as source vertices.
+  struct PrimFaces {
+    std::string place;
+    std::size_t begin, end;
+  };
+  std::vector<PrimFaces> prim_faces;
+  std::vector<std::uint32_t> source_faces;
   for (const TrianglePrimitive& t : prims) {
     const std::string place = gltf::prim_place(t.mesh, t.prim);
     const PositionSource& s = layout->sources[source_index[t.position]];
@@ -371,23 +328,16 @@ void read_gltf(Document& doc, const ReadOptions& options) {
       for (std::size_t k = 0; k < s.count; ++k) idx[k] = static_cast<std::uint32_t>(k);
     }
 
-    std::size_t degenerate = 0, tris = 0;
+    const std::size_t begin = source_faces.size();
     auto emit = [&](std::uint32_t i0, std::uint32_t i1, std::uint32_t i2) {
-      const std::uint32_t w0 = doc.welded_of_source[s.first + i0], w1 = doc.welded_of_source[s.first + i1],
-                          w2 = doc.welded_of_source[s.first + i2];
-      ++tris;
-      if (w0 == w1 || w1 == w2 || w0 == w2) {
-        ++degenerate;
-        return;
-      }
-      doc.mesh.faces.insert(doc.mesh.faces.end(), {w0, w1, w2});
+      source_faces.insert(source_faces.end(), {std::uint32_t(s.first + i0), std::uint32_t(s.first + i1), std::uint32_t(s.first + i2)});
     };
     const std::size_t n = idx.size();
     if (t.mode == 4 || t.draco_view >= 0) {
       if (n % 3 != 0)
         doc.warnings.push_back(file + ":" + place + ": " + std::to_string(n % 3) +
                                " trailing indices that make no triangle are ignored");
-      doc.mesh.faces.reserve(doc.mesh.faces.size() + n);
+      source_faces.reserve(source_faces.size() + n);
       for (std::size_t k = 0; k + 3 <= n; k += 3) emit(idx[k], idx[k + 1], idx[k + 2]);
     } else if (t.mode == 5) {  // strip: odd triangles are flipped to keep the winding
       for (std::size_t k = 0; k + 3 <= n; ++k)
@@ -398,8 +348,29 @@ void read_gltf(Document& doc, const ReadOptions& options) {
     } else {  // fan
       for (std::size_t k = 1; k + 2 <= n; ++k) emit(idx[k], idx[k + 1], idx[0]);
     }
+    prim_faces.push_back({place, begin, source_faces.size()});
+  }
+
+  // 5. Seam copies welded, the connectivity of the file kept (io/weld.hpp), and the faces of
+  //    each primitive on the welded vertices.
+  SeamWeld weld = weld_seams(elements, group_first, source_faces);
+  doc.mesh.positions = std::move(weld.positions);
+  doc.welded_of_source = std::move(weld.vertex_of_element);
+  doc.mesh.faces.reserve(source_faces.size());
+  for (const PrimFaces& pf : prim_faces) {
+    std::size_t degenerate = 0;
+    for (std::size_t k = pf.begin; k < pf.end; k += 3) {
+      const std::uint32_t w0 = doc.welded_of_source[source_faces[k]], w1 = doc.welded_of_source[source_faces[k + 1]],
+                          w2 = doc.welded_of_source[source_faces[k + 2]];
+      if (w0 == w1 || w1 == w2 || w0 == w2) {
+        ++degenerate;
+        continue;
+      }
+      doc.mesh.faces.insert(doc.mesh.faces.end(), {w0, w1, w2});
+    }
     if (degenerate)
-      doc.warnings.push_back(file + ":" + place + ": " + std::to_string(degenerate) + " of " + std::to_string(tris) +
+      doc.warnings.push_back(file + ":" + pf.place + ": " + std::to_string(degenerate) + " of " +
+                             std::to_string((pf.end - pf.begin) / 3) +
                              " triangles repeat a vertex after welding; they are left out of the mesh (the file "
                              "keeps them)");
   }

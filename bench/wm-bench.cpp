@@ -167,7 +167,12 @@ void bench_watermark(const wm::Mesh& mesh) {
   double t_setup = best_of(3, [&] { det = std::make_unique<wm::StreamDetector>(marked, wm::DetectStreamOptions{}); });
   wm::Verdict v;
   double t_key = best_of(3, [&] { v = det->detect("bench key"); });
+  // The same with the paper's feature (|w|): the residual's k-nearest search is the difference.
+  wm::DetectStreamOptions paper_feature;
+  paper_feature.detect.feature = wm::Feature::modulus;
+  double t_setup_modulus = best_of(3, [&] { wm::StreamDetector d(marked, paper_feature); });
   print_rate("detect: normalize, analyze, build detectors", nf, t_setup);
+  print_rate("  the same with --feature modulus", nf, t_setup_modulus);
   print_rate("detect: one key", nf, t_key);
   std::printf("  (detected %s, z = %.2f at level %d, %zu tests)\n", v.detected ? "yes" : "no", v.result.z, v.level,
               v.levels_tried);

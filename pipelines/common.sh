@@ -7,6 +7,7 @@
 #   RESULTS      where CSV and PNG files are written (default: results/, or results/quick/)
 #   SHARED_DATA  the shared mesh collection (default: ../shared/data beside the checkout); its
 #                semi-regular meshes join the bundled ones when it is there
+#   MESHES       a space-separated subset of the mesh names (blob cube bunny elephant) to run
 #
 # Every CSV is written to a temporary file and renamed, so an interrupted run never leaves a
 # half-written result; every run is deterministic (fixed keys and seeds).
@@ -39,6 +40,13 @@ wm() { local t=$1; shift; "$WM_BIN/wm-$t" --quiet "$@"; }
 # have: bunny is a semi-regular remesh of the Stanford bunny (GPL-3.0, used from SHARED_DATA,
 # not committed), elephant a Loop-subdivided remesh (MPL-2.0, likewise).
 mesh_list() {
+  if [[ -n ${MESHES:-} ]]; then
+    local name path
+    MESHES='' mesh_list | while IFS=$'\t' read -r name path; do
+      [[ " $MESHES " == *" $name "* ]] && printf '%s\t%s\n' "$name" "$path"
+    done
+    return 0
+  fi
   printf 'blob\t%s\n' "$WM_ROOT/data/blob.obj"
   printf 'cube\t%s\n' "$WM_ROOT/data/cube_subd.obj"
   [[ $QUICK == 1 ]] && return 0

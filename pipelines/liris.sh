@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Experiment 8: the attack grid of the LIRIS 3D mesh watermarking benchmark (Wang, Lavoué,
 # Denis, Baskurt, "A benchmark for 3D mesh watermarking", SMI 2010) applied to our method with
-# the tools' defaults: wm-embed --key K (γ 0.0004, its default level), wm-detect --key K
-# (P_f 1e-8, every level tried, Bonferroni). 10 keys per mesh (QUICK=1: 3 keys, bundled meshes,
+# the tools' defaults: wm-embed --key K (γ chosen for MRMS 0.02 % of the diagonal, the
+# benchmark's geometric budget; its default level), wm-detect --key K (P_f 1e-8, residual
+# feature, every level tried, Bonferroni). 10 keys per mesh (QUICK=1: 3 keys, bundled meshes,
 # 12 of the 22 cells: every family, fewer of its parameters), one marked copy
 # per key, every attack cell applied to every copy; a result the detector cannot read (an
 # attack that destroyed the semi-regular structure, exit 3) counts as not detected and its

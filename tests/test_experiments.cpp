@@ -105,7 +105,10 @@ TEST_CASE("experiments QUICK: table2, false alarms over random keys stay near th
   auto dir = run_experiment("table2");
   auto rows = read_csv(dir + "/table2.csv");
   check_png(dir + "/table2.png");
-  CHECK(rows.size() == 2 * 3 * 2 * 2);  // blob and cube, levels 1-3, two P_f, two thresholds
+  // blob and cube: levels 1-3 × two P_f × two features × two thresholds, and the combined test
+  // of all levels × two P_f × two features.
+  CHECK(rows.size() == 2 * (3 * 2 * 2 * 2 + 2 * 2));
+  CHECK(find(rows, {{"mesh", "blob"}, {"level", "all"}, {"pf", "0.001"}, {"feature", "residual"}}).at("threshold") == "exact");
   for (const auto& r : rows) {
     double pf = num(r, "pf"), keys = num(r, "keys"), rate = num(r, "rate");
     CHECK(keys == 500);
@@ -115,9 +118,10 @@ TEST_CASE("experiments QUICK: table2, false alarms over random keys stay near th
   }
   // Without shared cells the two thresholds are the same number.
   for (const auto& r : rows)
-    if (r.at("n") == r.at("cells") && r.at("threshold") == "exact")
-      CHECK(find(rows, {{"mesh", r.at("mesh")}, {"level", r.at("level")}, {"pf", r.at("pf")}, {"threshold", "paper"}}).at("over") ==
-            r.at("over"));
+    if (r.at("n") == r.at("cells") && r.at("threshold") == "exact" && r.at("level") != "all")
+      CHECK(find(rows, {{"mesh", r.at("mesh")}, {"level", r.at("level")}, {"pf", r.at("pf")}, {"threshold", "paper"},
+                        {"feature", r.at("feature")}})
+                .at("over") == r.at("over"));
 }
 
 TEST_CASE("experiments QUICK: roc, the miss rate falls as P_f rises, beside eq. 21") {

@@ -31,7 +31,7 @@ int main(int argc, char** argv) {
   wmcli::KeyOptions keys;
   wmcli::MapArgs map;
   int level = 0;
-  std::string threshold = "exact", keys_file, feature = "residual", level_test = "both";
+  std::string threshold = "exact", keys_file, feature = "residual", level_test = "each";
   std::size_t random_keys = 0;
   std::uint64_t seed = 1;
   bool strict = false, no_normalize = false;

@@ -141,8 +141,9 @@ int main(int argc, char** argv) {
   auto* level_opt = app.add_option("--level", level, "Level l of W^l to mark: 0 = the coarsest, -1 = the finest "
                                                      "(default: the coarsest with at least 10,000 coefficients in the "
                                                      "pole band, else the finest)");
-  app.add_option("--gamma", options.embed.gamma, "Strength γ in unit-cube units (with --mrms: the first guess)")
-      ->check(CLI::Range(0.0, 1.0));
+  auto* gamma_opt = app.add_option("--gamma", options.embed.gamma, "Strength γ in unit-cube units (default: chosen for "
+                                                                   "--mrms; with --mrms: the first guess)")
+                        ->check(CLI::Range(0.0, 1.0));
   std::string levels_text, split = "equal";
   double mrms = 0.0;
   auto* levels_opt = app.add_option("--levels", levels_text, "Mark several levels at once (e.g. --levels 2,3,4), the "
@@ -151,7 +152,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"equal", "coarse"}))
       ->capture_default_str();
   auto* mrms_opt = app.add_option("--mrms", mrms, "Choose γ so that the MRMS of the marked mesh is at most P % of the "
-                                                  "bounding-box diagonal (the LIRIS benchmark's budget is 0.02)")
+                                                  "bounding-box diagonal (default without --gamma: 0.02, the LIRIS "
+                                                  "benchmark's budget)")
                        ->check(CLI::Range(1e-9, 100.0));
   levels_opt->excludes(level_opt);
   wmcli::add_map_options(app, map);
@@ -178,6 +180,7 @@ int main(int argc, char** argv) {
     }
     options.split = split == "coarse" ? wm::LevelSplit::coarse : wm::LevelSplit::equal;
     if (mrms_opt->count()) options.mrms_percent = mrms;
+    else if (!gamma_opt->count()) options.mrms_percent = wm::kDefaultMrmsPercent;
     auto inputs = wmcli::input_paths(common);
     while (common.out_dir.size() > 1 && common.out_dir.back() == '/') common.out_dir.pop_back();
     // --out-dir without --format: a mesh input is written in its own format, under its own name.

@@ -20,7 +20,7 @@ cells = system("awk -F, -v n=".ncells." 'NR > 1 && NR <= n + 1 { printf \"%s|%s 
 
 set terminal pngcairo size (560 + 150 * nmeshes), 1020 font "Sans,10"
 set output results."/liris.png"
-set title "LIRIS benchmark attack grid: detection rate of the mark\n(wm-embed, wm-detect defaults: γ = 0.0004, P_f = 10^{-8})\ncell label: detection rate, mean z = ρ/σ over the keys" font "Sans,11" offset 0, 2.5
+set title "LIRIS benchmark attack grid: detection rate of the mark\n(wm-embed, wm-detect defaults: γ for MRMS 0.02 %, residual feature, P_f = 10^{-8})\ncell label: detection rate, mean z = ρ/σ over the keys" font "Sans,11" offset 0, 2.5
 set tmargin 10
 
 row(n) = ncells - 1 - int(n) % ncells    # top row = first cell of the grid

@@ -4,7 +4,8 @@
 // application point lies in the pole band (n of them, cell c(i) = cell_of_point(p_i)):
 //     ρ   = (1/n) Σ_i f_i · d_c(i)                  (eq. 11; f_i the feature, see Feature)
 //         = (1/n) Σ_c S_c · d_c,  S_c = Σ_{i in cell c} f_i
-//     σ_ρ² = (1/3) Σ_c S_c² / n²                     (exact under key randomness, shared cells)
+//     σ_ρ² = (1/3) Σ_c S_c² / n²                     (exact under key randomness, shared cells;
+//                                                     holds for any key-independent feature)
 //         or (1/3) Σ_i f_i² / n²                     (the paper's eq. 19, ThresholdMode::paper)
 //     T   = √2 · σ_ρ · erfc⁻¹(2·P_f)                 (eq. 18-19),  z = ρ / σ_ρ,
 //     decision: ρ > T.

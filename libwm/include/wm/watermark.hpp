@@ -134,13 +134,15 @@ const char* to_string(LevelTest mode);  // "each" / "combined" / "both"
 struct DetectStreamOptions {
   std::optional<int> level;   // default: every level, tested as `levels` says
   DetectOptions detect;       // P_f, threshold mode, feature, map
-  LevelTest levels = LevelTest::both;
+  LevelTest levels = LevelTest::each;  // measured: the combined test wins only for marks on
+                                       // several levels (docs/detection.md)
   bool normalize = true;      // false: the file's own coordinates (paper §6.3.4)
   bool relaxed = true;        // relaxed hierarchy, so that cropped meshes are read
 };
 
 struct Verdict {
-  DetectResult result;        // of the reported level (the best z among the per-level tests)
+  DetectResult result;        // of the reported level (the best z among the per-level tests);
+                              // the combined test when it is the only one (LevelTest::combined)
   int level = -1;             // -1: no level had a usable band (or only the combined test ran)
   DetectResult combined;      // the combined test of the best frame variant (zero if none ran)
   bool has_combined = false;  // a combined test ran

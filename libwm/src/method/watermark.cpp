@@ -451,6 +451,7 @@ Verdict StreamDetector::detect(std::string_view key) const {
     if (i == 0 || r.z > v.combined.z) v.combined = r;
   }
   v.has_combined = !combined_.empty();
+  if (detectors_.empty()) v.result = v.combined;  // LevelTest::combined: the one test is the result
   v.detected = v.result.detected || (v.has_combined && v.combined.detected);
   return v;
 }

@@ -2,8 +2,8 @@
 set terminal pngcairo size 1100,450 font ",10"
 set output results.'/table2.png'
 set datafile separator ','
-set multiplot layout 1,2 title "False-alarm rate over random keys on unmarked meshes (paper Table 2)"
-sel(pf, mode) = sprintf("< awk -F, -v pf=%s -v m=%s -v f=residual 'NR>1 && $6==pf && $7==m && $13==f {i++; print i\",\"$1\" l=\"$2\",\"$9\",\"$10\",\"$11\",\"$12}' '%s/table2.csv'", pf, mode, results)
+set multiplot layout 1,2 title "False-alarm rate over random keys on unmarked meshes (paper Table 2; residual feature, l=all: every level in one test)"
+sel(pf, mode) = sprintf("< awk -F, -v pf=%s -v m=%s -v f=residual 'NR>1 && $6==pf && $13==f && $7==\"exact\" {i++} NR>1 && $6==pf && $7==m && $13==f {print i\",\"$1\" l=\"$2\",\"$9\",\"$10\",\"$11\",\"$12}' '%s/table2.csv'", pf, mode, results)
 set ylabel "actual false-alarm rate"
 set xtics rotate by -30
 set key top left opaque

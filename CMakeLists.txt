@@ -53,6 +53,7 @@ add_library(wm
   libwm/src/io/ply_rewrite.cpp
   libwm/src/io/off.cpp
   libwm/src/io/stl.cpp
+  libwm/src/io/weld.cpp
   libwm/src/io/rewrite.cpp
   libwm/src/io/gltf/gltf.cpp
   libwm/src/io/gltf/asset.cpp
@@ -78,6 +79,7 @@ add_library(wm
   libwm/src/method/pipeline.cpp    # the recipes: pose step, whole embedding (wm/pipeline.hpp)
   libwm/src/method/reference.cpp      # reference detection: ICP alignment, resampling on REF
   libwm/src/method/reference_bvh.cpp
+  libwm/src/method/residual.cpp
   # attack: position attacks, topology attacks
   libwm/src/attack/position.cpp
   libwm/src/attack/topology.cpp

@@ -105,7 +105,10 @@ TEST_CASE("experiments QUICK: table2, false alarms over random keys stay near th
   auto dir = run_experiment("table2");
   auto rows = read_csv(dir + "/table2.csv");
   check_png(dir + "/table2.png");
-  CHECK(rows.size() == 2 * 3 * 2 * 2);  // blob and cube, levels 1-3, two P_f, two thresholds
+  // blob and cube: levels 1-3 × two P_f × two features × two thresholds, and the combined test
+  // of all levels × two P_f × two features.
+  CHECK(rows.size() == 2 * (3 * 2 * 2 * 2 + 2 * 2));
+  CHECK(find(rows, {{"mesh", "blob"}, {"level", "all"}, {"pf", "0.001"}, {"feature", "residual"}}).at("threshold") == "exact");
   for (const auto& r : rows) {
     double pf = num(r, "pf"), keys = num(r, "keys"), rate = num(r, "rate");
     CHECK(keys == 500);
@@ -115,9 +118,10 @@ TEST_CASE("experiments QUICK: table2, false alarms over random keys stay near th
   }
   // Without shared cells the two thresholds are the same number.
   for (const auto& r : rows)
-    if (r.at("n") == r.at("cells") && r.at("threshold") == "exact")
-      CHECK(find(rows, {{"mesh", r.at("mesh")}, {"level", r.at("level")}, {"pf", r.at("pf")}, {"threshold", "paper"}}).at("over") ==
-            r.at("over"));
+    if (r.at("n") == r.at("cells") && r.at("threshold") == "exact" && r.at("level") != "all")
+      CHECK(find(rows, {{"mesh", r.at("mesh")}, {"level", r.at("level")}, {"pf", r.at("pf")}, {"threshold", "paper"},
+                        {"feature", r.at("feature")}})
+                .at("over") == r.at("over"));
 }
 
 TEST_CASE("experiments QUICK: roc, the miss rate falls as P_f rises, beside eq. 21") {
@@ -227,9 +231,14 @@ TEST_CASE("experiments QUICK: liris, the benchmark grid: invariances hold, simpl
     CAPTURE(mesh);
     auto none = find(rows, {{"mesh", mesh}, {"attack", "none"}});
     CHECK(num(none, "rate") == 1);
-    // Similarity, reorder and midpoint subdivision leave the detector's input unchanged.
+    // Similarity, reorder and midpoint subdivision leave the detector's input unchanged up to
+    // the last bits of the normalized frame: z is the same on the blob. On the cube, whose
+    // regular grid has many neighbours at exactly equal distances, those last bits decide which
+    // of the tied points the residual feature takes (docs/detection.md): z agrees to 0.5 %.
+    const double tolerance = std::string(mesh) == "cube" ? 5e-3 : 1e-6;
     for (const char* a : {"similarity", "reorder", "subdivide_midpoint"})
-      CHECK(num(find(rows, {{"mesh", mesh}, {"attack", a}}), "mean_z") == doctest::Approx(num(none, "mean_z")).epsilon(1e-6));
+      CHECK(num(find(rows, {{"mesh", mesh}, {"attack", a}}), "mean_z") ==
+            doctest::Approx(num(none, "mean_z")).epsilon(tolerance));
     CHECK(num(find(rows, {{"mesh", mesh}, {"attack", "unmarked"}}), "rate") == 0);
     auto simp = find(rows, {{"mesh", mesh}, {"attack", "simplify"}});
     CHECK(num(simp, "rate") == 0);

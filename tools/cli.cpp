@@ -134,6 +134,8 @@ void warn(const std::string& message) {
   if (!detail::state().quiet) detail::emit_stderr(tool_name() + ": warning: " + message);
 }
 
+void alert(const std::string& message) { detail::emit_stderr(tool_name() + ": warning: " + message); }
+
 void note(const std::string& message) {
   if (!detail::state().quiet) detail::emit_stderr(tool_name() + ": " + message);
 }

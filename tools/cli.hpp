@@ -77,6 +77,8 @@ const std::string& tool_name();
 
 // Logging on stderr, drawn around the progress bar.
 void warn(const std::string& message);   // "wm-TOOL: warning: MESSAGE", unless --quiet
+void alert(const std::string& message);  // "wm-TOOL: warning: MESSAGE", even with --quiet (what must
+                                         // not go unseen, such as a weak mark)
 void note(const std::string& message);   // "wm-TOOL: MESSAGE", unless --quiet
 void info(const std::string& message);   // "wm-TOOL: MESSAGE", only with --verbose
 

@@ -48,6 +48,7 @@ struct Options {
   bool strict = false, no_normalize = false;
   CLI::Option *level_option = nullptr, *keys_option = nullptr, *random_option = nullptr, *reference_option = nullptr;
   std::string reference, embed_report, resample = "normal";  // --reference (docs/reference.md)
+  std::string feature = "residual", level_test = "each";
   wm::DetectStreamOptions detect;
 };
 
@@ -218,13 +219,20 @@ wmcli::Result verdict(const wm::StreamDetector& det, const std::string& name, co
       << ",\"z\":" << wmcli::json_number(d.z) << ",\"n\":" << d.n << ",\"cells\":" << d.cells
       << ",\"level\":" << (v.level < 0 ? "null" : std::to_string(v.level)) << ",\"tests\":" << v.levels_tried
       << ",\"pf\":" << wmcli::json_number(opt.detect.detect.p_false) << ",\"threshold_mode\":\""
-      << wm::to_string(opt.detect.detect.threshold) << "\"" << ref_json << "}";
+      << wm::to_string(opt.detect.detect.threshold) << "\",\"feature\":\"" << opt.feature << "\",\"z_combined\":"
+      << (v.has_combined ? wmcli::json_number(v.combined.z) : std::string("null")) << ref_json << "}";
     r.json = o.str();
   } else {
     char line[256];
     std::snprintf(line, sizeof line, "%-8s rho=%.6g T=%.6g z=%.3f n=%zu level=%d  ", v.detected ? "present" : "absent",
                   d.rho, d.threshold, d.z, d.n, v.level);
-    r.text = line + ref_text + name;
+    std::string combined;
+    if (v.has_combined) {
+      char zc[64];
+      std::snprintf(zc, sizeof zc, "zc=%.3f  ", v.combined.z);
+      combined = zc;
+    }
+    r.text = line + combined + ref_text + name;
   }
   return r;
 }
@@ -237,6 +245,14 @@ void add_options(CLI::App& app, Options& opt) {
   app.add_option("--pf", opt.detect.detect.p_false, "Target false-alarm probability")->check(CLI::Range(1e-300, 0.4999));
   app.add_option("--threshold", opt.threshold, "exact (cells shared by several coefficients accounted for) or paper (eq. 19)")
       ->check(CLI::IsMember({"exact", "paper"}));
+  app.add_option("--feature", opt.feature, "Feature correlated with the map: residual (modulus minus the mean of its 8 "
+                 "nearest in other cells) or modulus (the paper's |w|)")
+      ->check(CLI::IsMember({"residual", "modulus"}))
+      ->capture_default_str();
+  app.add_option("--level-test", opt.level_test, "Without --level: each (one test per level, Bonferroni), combined (one "
+                 "test of all levels) or both")
+      ->check(CLI::IsMember({"each", "combined", "both"}))
+      ->capture_default_str();
   app.add_flag("--no-normalize", opt.no_normalize, "Detect in the file's own coordinates (the paper's cropping experiment, §6.3.4)");
   app.add_flag("--strict", opt.strict, "Strict hierarchy recovery (default: relaxed, so that cropped meshes are read)");
   opt.keys_option = app.add_option("--keys", opt.keys_file, "Test one key per line of FILE and report the fraction over the threshold");
@@ -278,6 +294,10 @@ int main(int argc, char** argv) {
       throw wm::UsageError("--keys/--random-keys replace --key/--key-file");
     else if (opt.keys_option->count()) key_list = read_key_list(opt.keys_file);
     opt.detect.detect.threshold = opt.threshold == "paper" ? wm::ThresholdMode::paper : wm::ThresholdMode::exact;
+    opt.detect.detect.feature = opt.feature == "modulus" ? wm::Feature::modulus : wm::Feature::residual;
+    opt.detect.levels = opt.level_test == "each"       ? wm::LevelTest::each
+                        : opt.level_test == "combined" ? wm::LevelTest::combined
+                                                       : wm::LevelTest::both;
     opt.detect.detect.map = wmcli::map_options(opt.map);
     opt.detect.normalize = !opt.no_normalize;
     opt.detect.relaxed = !opt.strict;

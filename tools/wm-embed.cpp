@@ -45,9 +45,32 @@ struct Options {
   wmcli::KeyOptions keys;
   wmcli::MapArgs map;
   int level = 0;
-  CLI::Option* level_option = nullptr;
+  CLI::Option *level_option = nullptr, *levels_option = nullptr, *gamma_option = nullptr, *mrms_option = nullptr;
+  std::string levels_text, split = "equal";
+  double mrms = 0.0;
   wm::MarkOptions mark;
 };
+
+// --levels L1,L2,…: the levels to mark together.
+std::vector<int> parse_levels(const std::string& text) {
+  std::vector<int> levels;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    std::size_t used = 0;
+    int l = 0;
+    try {
+      l = std::stoi(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (item.empty() || used != item.size())
+      throw wm::UsageError("--levels: '" + text + "' is not a comma-separated list of levels");
+    levels.push_back(l);
+  }
+  if (levels.empty()) throw wm::UsageError("--levels: no level given");
+  return levels;
+}
 
 // "fewer than 64 coefficients …; not semi-regular …": why components were left unmarked.
 std::string skipped_reason(const wm::MarkReport& rep) {
@@ -70,10 +93,10 @@ void report(const std::string& name, const wm::MarkReport& rep, std::vector<std:
   wmcli::note(line);
   if (rep.z < rep.z_needed + 2.0) {
     std::snprintf(line, sizeof line,
-                  "weak mark: z = %.1f at level %d, the default detector needs z > %.1f; a larger --gamma (now %g) or a level with more coefficients gives a margin",
+                  "weak mark: z = %.1f at level %d, the default detector needs z > %.1f; a larger --gamma (now %g), --mrms, or a level with more coefficients gives a margin",
                   rep.z, rep.level, rep.z_needed, rep.gamma);
     warnings.push_back(line);
-    wmcli::warn(name + ": " + line);
+    wmcli::alert(name + ": " + line);  // never hidden by -q: the file is written, but its mark may not be found
   }
 }
 
@@ -99,6 +122,11 @@ std::string mark_json(const wm::Stream& s, const wm::DocumentMark& m, const wmcl
   std::ostringstream o;
   o << wmcli::json_head(name) << ",\"output\":" << wmcli::json_string(wmcli::display_name(dest.path)) << ",\"format\":\""
     << wm::format_name(dest.format) << "\",\"level\":" << rep.level << ",\"gamma\":" << json_number(rep.gamma)
+    << ",\"levels\":[";
+  for (std::size_t k = 0; k < rep.levels.size(); ++k) o << (k ? "," : "") << rep.levels[k];
+  o << "],\"gammas\":[";
+  for (std::size_t k = 0; k < rep.gammas.size(); ++k) o << (k ? "," : "") << json_number(rep.gammas[k]);
+  o << "],\"weak\":" << (rep.z < rep.z_needed + 2.0 ? "true" : "false")
     << ",\"coefficients_marked\":" << rep.counts.marked << ",\"coefficients_along_normal\":" << rep.counts.along_normal
     << ",\"coefficients_clamped\":" << rep.counts.clamped << ",\"z\":" << json_number(rep.z)
     << ",\"z_needed\":" << json_number(rep.z_needed) << ",\"primitives_marked\":" << rep.components_marked
@@ -156,13 +184,29 @@ int main(int argc, char** argv) {
                                                           "(default: the coarsest with at least 10,000 coefficients in "
                                                           "the pole band, else the finest)")
                           ->default_str("auto");
-  app.add_option("--gamma", opt.mark.embed.gamma, "Strength γ in unit-cube units")->check(CLI::Range(0.0, 1.0));
+  opt.gamma_option = app.add_option("--gamma", opt.mark.embed.gamma, "Strength γ in unit-cube units (default: chosen "
+                                    "for --mrms; with --mrms: the first guess)")
+                         ->check(CLI::Range(0.0, 1.0));
+  opt.levels_option = app.add_option("--levels", opt.levels_text, "Mark several levels at once (e.g. --levels 2,3,4), "
+                                     "the strength shared between them (see --split)");
+  app.add_option("--split", opt.split, "How --levels share the strength: equal (γ/√L each) or coarse (γ_l ∝ 2^-l)")
+      ->check(CLI::IsMember({"equal", "coarse"}))
+      ->capture_default_str();
+  opt.mrms_option = app.add_option("--mrms", opt.mrms, "Choose γ so that the MRMS of the marked mesh is at most P % of "
+                                   "the bounding-box diagonal (default without --gamma: 0.02, the LIRIS benchmark's "
+                                   "budget)")
+                        ->check(CLI::Range(1e-9, 100.0));
+  opt.levels_option->excludes(opt.level_option);
   wmcli::add_map_options(app, opt.map);
 
   return wmcli::run(kInfo, app, argc, argv, common, [&]() {
     const std::string key = wmcli::resolve_key(opt.keys);
     opt.mark.embed.map = wmcli::map_options(opt.map);
     if (opt.level_option->count()) opt.mark.level = opt.level;
+    if (opt.levels_option->count()) opt.mark.levels = parse_levels(opt.levels_text);
+    opt.mark.split = opt.split == "coarse" ? wm::LevelSplit::coarse : wm::LevelSplit::equal;
+    if (opt.mrms_option->count()) opt.mark.mrms_percent = opt.mrms;
+    else if (!opt.gamma_option->count()) opt.mark.mrms_percent = wm::kDefaultMrmsPercent;
     wmcli::Session session(kInfo, common, wmcli::Natural::same);
     return session.each([&](const wmcli::Input& in) { return embed_one(session, in, key, opt, common.json); });
   });

@@ -4,7 +4,8 @@
 // Read: every triangle primitive (mode 4, or strips and fans turned into triangles) of every
 // mesh. Source vertices are the elements of each distinct POSITION accessor used by such a
 // primitive, accessors in index order (Draco: the decoded points). Vertices split at UV or normal
-// seams are welded by exact position, per accessor, so that the topology is visible. Node
+// seams are welded by exact position, per accessor, so that the topology is visible, but a vertex
+// whose ring the index buffer closes stays whole (io/weld.hpp: quantized copies). Node
 // transforms are ignored: the mesh is in the coordinates stored in the accessors (design.md §4).
 // A triangle that repeats a vertex after welding is left out of the mesh (it stays in the file)
 // with a warning. Points and lines are passed through untouched.
@@ -25,6 +26,7 @@
 
 #include "io/formats.hpp"
 #include "io/gltf/gltf.hpp"
+#include "io/weld.hpp"
 #include "wm/error.hpp"
 #include "wm/gltf.hpp"
 
@@ -53,57 +55,6 @@ struct PositionSource {
 
 struct GltfLayout : detail::SourceLayout {
   std::vector<PositionSource> sources;
-};
-
-// Welds by exact position (-0.0 equals 0.0) with open addressing on flat arrays.
-class Welder {
-public:
-  Welder(std::vector<double>& positions, std::size_t expected) : pos_(positions), base_(positions.size() / 3) {
-    std::size_t cap = 64;
-    while (cap < 2 * expected) cap *= 2;
-    table_.assign(cap, 0);
-  }
-  std::uint32_t add(const double* p) {
-    if (2 * (count_ + 1) > table_.size()) grow();
-    std::size_t h = hash(p) & (table_.size() - 1);
-    for (;;) {
-      std::uint32_t e = table_[h];
-      if (e == 0) break;
-      const double* q = &pos_[3 * (base_ + e - 1)];
-      if (q[0] == p[0] && q[1] == p[1] && q[2] == p[2]) return static_cast<std::uint32_t>(base_ + e - 1);
-      h = (h + 1) & (table_.size() - 1);
-    }
-    table_[h] = static_cast<std::uint32_t>(++count_);
-    pos_.insert(pos_.end(), p, p + 3);
-    return static_cast<std::uint32_t>(base_ + count_ - 1);
-  }
-
-private:
-  static std::uint64_t bits(double v) {
-    v += 0.0;
-    std::uint64_t u;
-    std::memcpy(&u, &v, 8);
-    return u;
-  }
-  static std::size_t hash(const double* p) {
-    std::uint64_t h = bits(p[0]) * 0x9E3779B97F4A7C15ull;
-    h = (h ^ (h >> 29) ^ bits(p[1])) * 0xBF58476D1CE4E5B9ull;
-    h = (h ^ (h >> 32) ^ bits(p[2])) * 0x94D049BB133111EBull;
-    return std::size_t(h ^ (h >> 31));
-  }
-  void grow() {
-    std::vector<std::uint32_t> old(table_.size() * 2, 0);
-    old.swap(table_);
-    for (std::uint32_t e : old)
-      if (e) {
-        std::size_t h = hash(&pos_[3 * (base_ + e - 1)]) & (table_.size() - 1);
-        while (table_[h]) h = (h + 1) & (table_.size() - 1);
-        table_[h] = e;
-      }
-  }
-  std::vector<double>& pos_;
-  std::size_t base_, count_ = 0;
-  std::vector<std::uint32_t> table_;
 };
 
 const char* component_name(int t) {
@@ -319,19 +270,20 @@ std::vector<double> position_values(const Asset& a, PositionSource& s, std::map<
   return values;
 }
 
-// Step 3: positions, welded per accessor, into doc.mesh; the sources into the layout.
-void weld_positions(Document& doc, const Asset& a, std::map<std::size_t, PositionSource>& by_accessor,
-                    GltfLayout& layout, std::map<long, gltf::DracoData>& cache,
-                    std::map<std::size_t, std::size_t>& source_index) {
+// Step 3: the positions of every POSITION accessor, one group of elements each (welded in step
+// 5); the sources into the layout.
+void collect_positions(Document& doc, const Asset& a, std::map<std::size_t, PositionSource>& by_accessor,
+                       GltfLayout& layout, std::map<long, gltf::DracoData>& cache,
+                       std::map<std::size_t, std::size_t>& source_index, std::vector<double>& elements,
+                       std::vector<std::size_t>& group_first) {
   std::size_t next_source = 0;
   for (auto& [acc_index, s] : by_accessor) {
     const std::vector<double> values = position_values(a, s, cache, doc.warnings);
     s.first = next_source;
     next_source += s.count;
     if (next_source > 0xFFFFFFFFull) throw InputError(doc.name, gltf::place_of("accessor", acc_index), "too many vertices");
-    Welder welder(doc.mesh.positions, s.count);
-    doc.welded_of_source.reserve(next_source);
-    for (std::size_t e = 0; e < s.count; ++e) doc.welded_of_source.push_back(welder.add(&values[3 * e]));
+    group_first.push_back(s.first);
+    elements.insert(elements.end(), values.begin(), values.begin() + std::ptrdiff_t(3 * s.count));
     source_index[acc_index] = layout.sources.size();
     layout.sources.push_back(s);
   }
@@ -375,24 +327,24 @@ std::vector<std::uint32_t> primitive_indices(const Asset& a, const TrianglePrimi
   return idx;
 }
 
-// Step 4: the faces of one primitive, triangles that repeat a welded vertex left out.
-void emit_faces(Document& doc, const TrianglePrimitive& t, const PositionSource& s, const std::vector<std::uint32_t>& idx) {
-  const std::string place = gltf::prim_place(t.mesh, t.prim);
-  std::size_t degenerate = 0, tris = 0;
+// The faces of one primitive as source vertices (elements), in [begin, end) of the face list.
+struct PrimitiveFaces {
+  std::string place;
+  std::size_t begin = 0, end = 0;
+};
+
+// Step 4: the triangles of one primitive (strips and fans turned into triangles) as source
+// vertices.
+PrimitiveFaces source_triangles(Document& doc, const TrianglePrimitive& t, const PositionSource& s,
+                                const std::vector<std::uint32_t>& idx, std::vector<std::uint32_t>& faces) {
+  PrimitiveFaces pf{gltf::prim_place(t.mesh, t.prim), faces.size(), 0};
   auto emit = [&](std::uint32_t i0, std::uint32_t i1, std::uint32_t i2) {
-    const std::uint32_t w0 = doc.welded_of_source[s.first + i0], w1 = doc.welded_of_source[s.first + i1],
-                        w2 = doc.welded_of_source[s.first + i2];
-    ++tris;
-    if (w0 == w1 || w1 == w2 || w0 == w2) {
-      ++degenerate;
-      return;
-    }
-    doc.mesh.faces.insert(doc.mesh.faces.end(), {w0, w1, w2});  // geometric growth: linear in all primitives
+    faces.insert(faces.end(), {std::uint32_t(s.first + i0), std::uint32_t(s.first + i1), std::uint32_t(s.first + i2)});
   };
   const std::size_t n = idx.size();
   if (t.mode == 4 || t.draco_view >= 0) {
     if (n % 3 != 0)
-      doc.warnings.push_back(doc.name + ":" + place + ": " + std::to_string(n % 3) +
+      doc.warnings.push_back(doc.name + ":" + pf.place + ": " + std::to_string(n % 3) +
                              " trailing indices that make no triangle are ignored");
     for (std::size_t k = 0; k + 3 <= n; k += 3) emit(idx[k], idx[k + 1], idx[k + 2]);
   } else if (t.mode == 5) {  // strip: odd triangles are flipped to keep the winding
@@ -404,10 +356,35 @@ void emit_faces(Document& doc, const TrianglePrimitive& t, const PositionSource&
   } else {  // fan
     for (std::size_t k = 1; k + 2 <= n; ++k) emit(idx[k], idx[k + 1], idx[0]);
   }
-  if (degenerate)
-    doc.warnings.push_back(doc.name + ":" + place + ": " + std::to_string(degenerate) + " of " + std::to_string(tris) +
-                           " triangles repeat a vertex after welding; they are left out of the mesh (the file "
-                           "keeps them)");
+  pf.end = faces.size();
+  return pf;
+}
+
+// Step 5: seam copies welded with the connectivity of the file kept (io/weld.hpp), and the faces
+// of each primitive on the welded vertices; triangles that repeat a welded vertex are left out.
+void weld_and_emit(Document& doc, const std::vector<double>& elements, const std::vector<std::size_t>& group_first,
+                   const std::vector<std::uint32_t>& faces, const std::vector<PrimitiveFaces>& prims) {
+  io::SeamWeld weld = io::weld_seams(elements, group_first, faces);
+  doc.mesh.positions = std::move(weld.positions);
+  doc.welded_of_source = std::move(weld.vertex_of_element);
+  doc.mesh.faces.reserve(faces.size());
+  for (const PrimitiveFaces& pf : prims) {
+    std::size_t degenerate = 0;
+    for (std::size_t k = pf.begin; k < pf.end; k += 3) {
+      const std::uint32_t w0 = doc.welded_of_source[faces[k]], w1 = doc.welded_of_source[faces[k + 1]],
+                          w2 = doc.welded_of_source[faces[k + 2]];
+      if (w0 == w1 || w1 == w2 || w0 == w2) {
+        ++degenerate;
+        continue;
+      }
+      doc.mesh.faces.insert(doc.mesh.faces.end(), {w0, w1, w2});
+    }
+    if (degenerate)
+      doc.warnings.push_back(doc.name + ":" + pf.place + ": " + std::to_string(degenerate) + " of " +
+                             std::to_string((pf.end - pf.begin) / 3) +
+                             " triangles repeat a vertex after welding; they are left out of the mesh (the file "
+                             "keeps them)");
+  }
 }
 
 void read_gltf_steps(Document& doc, const ReadOptions& options) {
@@ -425,16 +402,22 @@ void read_gltf_steps(Document& doc, const ReadOptions& options) {
   // 1.-2. The triangle primitives and their POSITION accessors.
   const std::vector<TrianglePrimitive> prims = triangle_primitives(a);
   std::map<std::size_t, PositionSource> by_accessor = position_accessors(a, prims);
-  // 3. Positions, welded per accessor.
+  // 3. Positions, one group of elements per accessor.
   auto layout = std::make_shared<GltfLayout>();
   std::map<long, gltf::DracoData> draco_cache;
   std::map<std::size_t, std::size_t> source_index;  // accessor -> index in layout->sources
-  weld_positions(doc, a, by_accessor, *layout, draco_cache, source_index);
-  // 4. Faces, in primitive order.
+  std::vector<double> elements;          // the positions of every source vertex
+  std::vector<std::size_t> group_first;  // first source vertex of each accessor
+  collect_positions(doc, a, by_accessor, *layout, draco_cache, source_index, elements, group_first);
+  // 4. Faces, in primitive order, as source vertices.
+  std::vector<std::uint32_t> faces;
+  std::vector<PrimitiveFaces> prim_faces;
   for (const TrianglePrimitive& t : prims) {
     const PositionSource& s = layout->sources[source_index[t.position]];
-    emit_faces(doc, t, s, primitive_indices(a, t, s, draco_cache, doc.warnings));
+    prim_faces.push_back(source_triangles(doc, t, s, primitive_indices(a, t, s, draco_cache, doc.warnings), faces));
   }
+  // 5. Seams welded, faces on the welded vertices.
+  weld_and_emit(doc, elements, group_first, faces, prim_faces);
   doc.layout = layout;
 }
 

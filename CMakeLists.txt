@@ -150,6 +150,9 @@ if(WM_BUILD_TESTS)
   add_dependencies(test_bulk ${WM_TOOLS})  # it runs the programs and the npm glTF tools
   target_link_libraries(test_tools PRIVATE draco::draco)  # it makes a Draco file
   target_include_directories(test_tools SYSTEM PRIVATE /usr/include/draco)
+  # Golden compatibility: files marked by 0.1.0 detected with the same figures (tests/golden/).
+  wm_add_test(test_golden)
+  add_dependencies(test_golden wm-detect)
 endif()
 
 # ---- benchmark -----------------------------------------------------------

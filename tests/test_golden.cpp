@@ -6,6 +6,7 @@
 // alone.
 #include <doctest/doctest.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -46,9 +47,11 @@ std::vector<Golden> load_expected() {
 }
 
 // The printed digits are the shortest that round-trip, so equal text means an equal double.
-void check_same(const char* what, const std::string& expected, double got, const Golden& g) {
+void check_same(const std::string& what, const std::string& expected, double got, const Golden& g) {
   double want = std::strtod(expected.c_str(), nullptr);
-  INFO(g.file << " key " << g.key << ": " << what << " was " << expected << " in 0.1.0");
+  char now[64];
+  std::snprintf(now, sizeof now, "%.17g", got);
+  INFO(g.file << " key " << g.key << ": " << what << " was " << expected << " in 0.1.0, now " << std::string(now));
   CHECK(got == want);
 }
 

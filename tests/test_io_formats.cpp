@@ -919,3 +919,54 @@ TEST_CASE("large: a 1M-face binary PLY reads and writes back exactly") {
   CHECK(out.bytes.size() == file.size());
   CHECK(wm::read_document(out.bytes, "big2.ply").mesh.positions == p);
 }
+
+// ---- hardening regressions (issue 17: parsers; issue 11: detection; issue 15: one grammar) ----
+
+TEST_CASE("OBJ: the most negative index is refused, not negated (UBSan: -LLONG_MIN)") {
+  const std::string head = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+  CHECK_INPUT_ERROR(to_bytes(head + "f -9223372036854775808 1 2\n"), "m.obj", "line 4", "refers before the first vertex");
+  CHECK_INPUT_ERROR(to_bytes(head + "f -9223372036854775807 1 2\n"), "m.obj", "line 4", "refers before the first vertex");
+  // One past the range of long long is not a number at all (from_chars reports the overflow).
+  CHECK_INPUT_ERROR(to_bytes(head + "f -9223372036854775809 1 2\n"), "m.obj", "line 4", "is not a face vertex");
+  CHECK_INPUT_ERROR(to_bytes(head + "f 99999999999999999999 1 2\n"), "m.obj", "line 4", "is not a face vertex");
+  CHECK_INPUT_ERROR(to_bytes(head + "f 4294967296 1 2\n"), "m.obj", "line 4", "is too large");
+  CHECK(read_text(head + "f -3 -2 -1\n", "m.obj").mesh.faces == std::vector<std::uint32_t>{0, 1, 2});
+}
+
+TEST_CASE("detection: images, archives and other binary files are not mesh files") {
+  // PNG shares five of its eight magic bytes with .wmc; before the fix it was "a damaged .wmc".
+  const std::vector<std::pair<Bytes, std::string>> foreign = {
+      {{0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n', 0, 0, 0, 13, 'I', 'H', 'D', 'R'}, "a PNG image"},
+      {{0xff, 0xd8, 0xff, 0xe0, 0, 16, 'J', 'F', 'I', 'F', 0}, "a JPEG image"},
+      {{'P', 'K', 3, 4, 20, 0, 0, 0, 8, 0}, "a ZIP archive"},
+      {{0x1f, 0x8b, 8, 0, 0, 0, 0, 0}, "a gzip file"},
+      {{'%', 'P', 'D', 'F', '-', '1', '.', '7', '\n'}, "a PDF document"},
+  };
+  for (const auto& [head, what] : foreign) {
+    // Padded to look like a truncated binary STL too (control bytes after 84 bytes).
+    for (std::size_t size : {head.size(), std::size_t(300), std::size_t(5000)}) {
+      Bytes b = head;
+      wmtest::Rng rng(size);
+      while (b.size() < size) b.push_back(std::uint8_t(rng.next()));
+      CAPTURE(what);
+      CAPTURE(size);
+      CHECK(wm::detect_format(b.data(), b.size()) == wm::Format::unknown);
+      for (const char* name : {"x.png", "x.wmc", "x.stl", "x.obj"})
+        CHECK_INPUT_ERROR(b, name, "byte 0", "not a mesh file: " + what);
+    }
+  }
+  // Binary junk without a known signature: not a mesh file either (and not a .wmc stream).
+  Bytes junk(64);
+  wmtest::Rng rng(3);
+  for (auto& c : junk) c = std::uint8_t(rng.next() | 0x80);
+  CHECK_INPUT_ERROR(junk, "junk.bin", "", "not a mesh file: unrecognised format");
+}
+
+TEST_CASE("detection: a .wmc magic with one or two bytes damaged is still routed to the stream reader") {
+  const Bytes magic = {0x89, 'W', 'M', 'C', '\r', '\n', 0x1a, '\n', 1, 0, 0, 0, 0, 0, 0, 0};
+  for (std::size_t k = 0; k < 8; ++k) {
+    Bytes b = magic;
+    b[k] ^= 0x20;
+    CHECK(wm::detect_format(b.data(), b.size()) == wm::Format::wmc);
+  }
+}

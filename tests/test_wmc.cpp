@@ -119,3 +119,17 @@ TEST_CASE("wmc: an unknown section and trailing garbage are refused") {
   std::memcpy(unknown.data() + 16, "XYZW", 4);
   CHECK_FALSE(error_of(unknown).empty());
 }
+
+TEST_CASE("wmc: a stream with empty arrays reads back (UBSan: no memcpy from a null pointer)") {
+  // A triangle's stream analysed to no level has empty hierarchy arrays; the byte reader used to
+  // memcpy 0 bytes from the null data() of an empty vector. Under UBSan (the sanitizer run of
+  // .ci/run) this test fails without the fix; in any build it checks the round trip.
+  wm::Stream s = stream_of(kTriangleObj, true);
+  s.hierarchy = wm::Hierarchy{};
+  s.hierarchy->num_vertices = 3;
+  auto bytes = wm::write_wmc(s);
+  wm::Stream r = wm::read_wmc(bytes, "s.wmc");
+  REQUIRE(r.hierarchy.has_value());
+  CHECK(r.hierarchy->levels.empty());
+  CHECK(wm::write_wmc(r) == bytes);
+}

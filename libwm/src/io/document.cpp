@@ -50,8 +50,11 @@ Document read_document(std::vector<std::uint8_t> bytes, const std::string& name,
     case Format::wmc:
       throw InputError(name, "", "this is a .wmc stream, not a mesh file");
     case Format::unknown:
+      if (const char* what = io::foreign_signature(doc.bytes.data(), doc.bytes.size()))
+        throw InputError(name, "byte 0", std::string("not a mesh file: ") + what +
+                                             " (expected OBJ, PLY, OFF, STL, glTF, GLB or .wmc)");
       if (format_from_extension(name) == Format::wmc) throw InputError(name, "byte 0", "not a .wmc stream (wrong magic)");
-      throw InputError(name, "", "unrecognised format (expected OBJ, PLY, OFF, STL, glTF, GLB or .wmc)");
+      throw InputError(name, "", "not a mesh file: unrecognised format (expected OBJ, PLY, OFF, STL, glTF, GLB or .wmc)");
   }
   validate_mesh(doc.mesh, name);
   return doc;

@@ -3,6 +3,7 @@
 #include <cctype>
 #include <cstring>
 
+#include "io/formats.hpp"
 #include "wm/document.hpp"
 
 namespace wm {
@@ -81,7 +82,44 @@ bool looks_like_obj(const std::uint8_t* d, std::size_t n) {
 
 }  // namespace
 
+namespace io {
+const char* foreign_signature(const std::uint8_t* d, std::size_t n) {
+  // Signatures of the files most often given by mistake (images, archives, documents, programs).
+  // PNG shares five of its eight magic bytes with .wmc (0x89 and the CR LF SUB LF tail).
+  static const struct {
+    const char* magic;
+    std::size_t length;
+    const char* what;
+  } kKnown[] = {
+      {"\x89PNG\r\n\x1a\n", 8, "a PNG image"},
+      {"\xff\xd8\xff", 3, "a JPEG image"},
+      {"GIF87a", 6, "a GIF image"},
+      {"GIF89a", 6, "a GIF image"},
+      {"RIFF", 4, "a RIFF file (WebP image, WAV or AVI)"},
+      {"\xabKTX 20\xbb", 7, "a KTX2 texture"},
+      {"DDS ", 4, "a DDS texture"},
+      {"PK\x03\x04", 4, "a ZIP archive"},
+      {"PK\x05\x06", 4, "a ZIP archive"},
+      {"\x1f\x8b", 2, "a gzip file"},
+      {"BZh", 3, "a bzip2 file"},
+      {"\xfd" "7zXZ", 6, "an xz file"},
+      {"7z\xbc\xaf\x27\x1c", 6, "a 7-Zip archive"},
+      {"\x28\xb5\x2f\xfd", 4, "a zstd file"},
+      {"%PDF", 4, "a PDF document"},
+      {"\x7f" "ELF", 4, "an ELF program"},
+      {"\x00\x00\x00\x0c" "jP  ", 8, "a JPEG 2000 image"},
+  };
+  for (const auto& k : kKnown)
+    if (n >= k.length && std::memcmp(d, k.magic, k.length) == 0) return k.what;
+  return nullptr;
+}
+}  // namespace io
+
 Format detect_format(const std::uint8_t* d, std::size_t n) {
+  // A file of another kind (an image, an archive) is not a mesh, whatever its bytes after the
+  // signature look like: checked first, so that a PNG is not taken for a damaged .wmc stream
+  // nor for a truncated binary STL.
+  if (io::foreign_signature(d, n)) return Format::unknown;
   // A stream whose magic is damaged is still a stream: five or more of its eight bytes in place
   // route it to the .wmc reader, which names the damage ("wrong magic"), whatever the bytes
   // after it look like (its header could otherwise pass for a truncated binary STL).

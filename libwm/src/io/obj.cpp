@@ -168,7 +168,7 @@ void read_obj(Document& doc) {
           throw InputError(doc.name, at_line(sc.line), "'" + std::string(t) + "' is not a face vertex");
         if (i == 0) throw InputError(doc.name, at_line(sc.line), "face vertex index 0 (OBJ indices start at 1)");
         if (i < 0) {
-          if (-i > nv_so_far)
+          if (i < -nv_so_far)  // not -i > nv_so_far: -LLONG_MIN overflows
             throw InputError(doc.name, at_line(sc.line),
                              "relative vertex index " + std::to_string(i) + " refers before the first vertex");
           i = nv_so_far + i;

@@ -71,7 +71,7 @@ public:
     std::uint64_t n = u64();
     if (n > (n_ - i_) / sizeof(T)) fail("array of " + std::to_string(n) + " elements is longer than the section");
     std::vector<T> v(n);
-    std::memcpy(v.data(), p_ + i_, n * sizeof(T));
+    if (n > 0) std::memcpy(v.data(), p_ + i_, n * sizeof(T));  // memcpy from/to null is UB even for 0 bytes
     i_ += n * sizeof(T);
     return v;
   }

@@ -15,6 +15,7 @@
 #include "test_support.hpp"
 #include "wm/document.hpp"
 #include "wm/error.hpp"
+#include "wm/rewrite.hpp"
 
 namespace {
 
@@ -968,5 +969,38 @@ TEST_CASE("detection: a .wmc magic with one or two bytes damaged is still routed
     Bytes b = magic;
     b[k] ^= 0x20;
     CHECK(wm::detect_format(b.data(), b.size()) == wm::Format::wmc);
+  }
+}
+
+TEST_CASE("OBJ: one grammar: a comment ending in a backslash is read and rewritten alike (issue 15)") {
+  // The reader ends a comment at its newline; the rewriter used to join the next line to it
+  // (as a continuation), lose the `v` statement and fail with an internal error (exit 5).
+  const std::string text =
+      "# a comment that ends in a backslash \\\n"
+      "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n"
+      "g side # another \\\n"
+      "f 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n"
+      "vt 0 \\\n 0\n";  // a real continuation: vt 0 0
+  const wm::Document doc = read_text(text, "c.obj");
+  REQUIRE(doc.mesh.num_vertices() == 4);
+  REQUIRE(doc.mesh.num_faces() == 4);
+  // The identity rewrite and a reversal of the vertex order both give the same mesh back.
+  wm::Rewrite id = wm::identity_rewrite(doc);
+  wm::Rewrite rev;
+  rev.offsets = {0};
+  for (std::uint32_t v = 4; v-- > 0;) rev.add_vertex({{v, 1.0}}, &doc.mesh.positions[3 * v]);
+  for (std::size_t f = 0; f < 4; ++f)
+    rev.add_face(3 - doc.mesh.faces[3 * f], 3 - doc.mesh.faces[3 * f + 1], 3 - doc.mesh.faces[3 * f + 2],
+                 static_cast<std::uint32_t>(f));
+  for (const wm::Rewrite* r : {&id, &rev}) {
+    wm::Output out = wm::rewrite_document(doc, *r);
+    const wm::Document back = wm::read_document(out.bytes, "c.obj");
+    CHECK(back.mesh.num_vertices() == 4);
+    CHECK(back.mesh.faces == r->faces);
+    CHECK(back.mesh.positions == r->positions);
+    // The comments are kept, and a backslash that ends one is followed by a space: no reader
+    // can take it for a continuation.
+    const std::string o = to_string(out.bytes);
+    CHECK(o.find("# a comment that ends in a backslash \\ \n") != std::string::npos);
   }
 }

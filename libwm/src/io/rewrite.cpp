@@ -13,13 +13,71 @@
 
 #include "io/formats.hpp"
 #include "io/text.hpp"
+#include "io/text_rewrite.hpp"
 #include "wm/error.hpp"
 
 namespace wm {
 
 namespace io {
-// Defined in io/ply_rewrite.cpp and io/gltf/rewrite.cpp.
-Output rewrite_ply(const Document& doc, const Rewrite& r);
+// The source term with the largest weight (the first of equals).
+std::uint32_t dominant_source(const Rewrite& r, std::size_t i) {
+  std::size_t best = r.offsets[i];
+  for (std::size_t k = r.offsets[i] + 1; k < r.offsets[i + 1]; ++k)
+    if (r.weights[k] > r.weights[best]) best = k;
+  return r.sources[best];
+}
+
+// Σ w·value over the terms of vertex i, `value(s)` giving the old value; `integer` rounds.
+namespace {
+template <class F>
+double interpolate(const Rewrite& r, std::size_t i, F value) {
+  double sum = 0;
+  for (std::size_t k = r.offsets[i]; k < r.offsets[i + 1]; ++k) sum += r.weights[k] * value(r.sources[k]);
+  return sum;
+}
+
+bool integer_token(std::string_view t) {
+  for (char c : t)
+    if (c == '.' || c == 'e' || c == 'E' || c == 'n' || c == 'N' || c == 'i' || c == 'I') return false;
+  return true;
+}
+
+}  // namespace
+
+void append_text(std::vector<std::uint8_t>& o, std::string_view s) { o.insert(o.end(), s.begin(), s.end()); }
+void append_uint(std::vector<std::uint8_t>& o, std::uint64_t v) { append_text(o, std::to_string(v)); }
+
+// Extra numbers of a vertex line, interpolated per column (with `round_integers`, rounded if
+// every source token of the column is an integer: OFF's 0-255 colours; OBJ colours are always
+// 0-1 reals); a column missing in a source is taken from the dominant source.
+void append_extras(std::vector<std::uint8_t>& o, const Rewrite& r, std::size_t i,
+                   const std::vector<std::vector<std::string_view>>& extras, bool round_integers) {
+  const std::vector<std::string_view>& dom = extras[dominant_source(r, i)];
+  for (std::size_t c = 0; c < dom.size(); ++c) {
+    bool ok = true, integer = true;
+    for (std::size_t k = r.offsets[i]; k < r.offsets[i + 1]; ++k) {
+      const auto& e = extras[r.sources[k]];
+      double x;
+      if (c >= e.size() || !parse_double(e[c], x)) ok = false;
+      else if (!integer_token(e[c])) integer = false;
+    }
+    o.push_back(' ');
+    if (!ok) {
+      append_text(o, dom[c]);
+      continue;
+    }
+    double v = interpolate(r, i, [&](std::uint32_t s) {
+      double x = 0;
+      parse_double(extras[s][c], x);
+      return x;
+    });
+    if (integer && round_integers) append_text(o, std::to_string(static_cast<long long>(std::llround(v))));
+    else append_double(o, v);
+  }
+}
+
+
+// Defined in io/gltf/rewrite.cpp.
 Output rewrite_gltf(const Document& doc, const Rewrite& r, const WriteOptions& options);
 std::vector<std::uint32_t> gltf_source_faces(const Document& doc);
 }  // namespace io
@@ -92,284 +150,6 @@ void check(const Document& doc, const Rewrite& r) {
   io::require_finite(r.positions, doc.name);
 }
 
-// The source term with the largest weight (the first of equals).
-std::uint32_t dominant(const Rewrite& r, std::size_t i) {
-  std::size_t best = r.offsets[i];
-  for (std::size_t k = r.offsets[i] + 1; k < r.offsets[i + 1]; ++k)
-    if (r.weights[k] > r.weights[best]) best = k;
-  return r.sources[best];
-}
-
-// Σ w·value over the terms of vertex i, `value(s)` giving the old value; `integer` rounds.
-template <class F>
-double interpolate(const Rewrite& r, std::size_t i, F value) {
-  double sum = 0;
-  for (std::size_t k = r.offsets[i]; k < r.offsets[i + 1]; ++k) sum += r.weights[k] * value(r.sources[k]);
-  return sum;
-}
-
-bool integer_token(std::string_view t) {
-  for (char c : t)
-    if (c == '.' || c == 'e' || c == 'E' || c == 'n' || c == 'N' || c == 'i' || c == 'I') return false;
-  return true;
-}
-
-void append(std::vector<std::uint8_t>& o, std::string_view s) { o.insert(o.end(), s.begin(), s.end()); }
-void append_uint(std::vector<std::uint8_t>& o, std::uint64_t v) { append(o, std::to_string(v)); }
-
-// Extra numbers of a vertex line, interpolated per column (with `round_integers`, rounded if
-// every source token of the column is an integer: OFF's 0-255 colours; OBJ colours are always
-// 0-1 reals); a column missing in a source is taken from the dominant source.
-void append_extras(std::vector<std::uint8_t>& o, const Rewrite& r, std::size_t i,
-                   const std::vector<std::vector<std::string_view>>& extras, bool round_integers) {
-  const std::vector<std::string_view>& dom = extras[dominant(r, i)];
-  for (std::size_t c = 0; c < dom.size(); ++c) {
-    bool ok = true, integer = true;
-    for (std::size_t k = r.offsets[i]; k < r.offsets[i + 1]; ++k) {
-      const auto& e = extras[r.sources[k]];
-      double x;
-      if (c >= e.size() || !io::parse_double(e[c], x)) ok = false;
-      else if (!integer_token(e[c])) integer = false;
-    }
-    o.push_back(' ');
-    if (!ok) {
-      append(o, dom[c]);
-      continue;
-    }
-    double v = interpolate(r, i, [&](std::uint32_t s) {
-      double x = 0;
-      io::parse_double(extras[s][c], x);
-      return x;
-    });
-    if (integer && round_integers) append(o, std::to_string(static_cast<long long>(std::llround(v))));
-    else io::append_double(o, v);
-  }
-}
-
-// ---- OBJ ----------------------------------------------------------------------------------
-
-// The vt or vn part of a corner token "v", "v/vt", "v//vn", "v/vt/vn" as a 0-based index into
-// `count` entries read so far (negative indices are relative), or -1.
-long corner_part(std::string_view tok, int part, std::size_t count) {
-  std::size_t at = 0;
-  for (int k = 0; k < part; ++k) {
-    at = tok.find('/', at);
-    if (at == std::string_view::npos) return -1;
-    ++at;
-  }
-  std::size_t end = tok.find('/', at);
-  std::string_view t = tok.substr(at, end == std::string_view::npos ? std::string_view::npos : end - at);
-  long long i = 0;
-  if (t.empty() || !io::parse_int64(t, i) || i == 0) return -1;
-  if (i < 0) i += static_cast<long long>(count);
-  else i -= 1;
-  return i >= 0 && static_cast<unsigned long long>(i) < count ? long(i) : -1;
-}
-
-Output rewrite_obj(const Document& doc, const Rewrite& r) {
-  std::string_view text(reinterpret_cast<const char*>(doc.bytes.data()), doc.bytes.size());
-  std::vector<std::string> kept;                       // statements written as they are
-  std::vector<std::vector<std::string_view>> extras;   // per source vertex
-  std::vector<std::array<std::string, 4>> states;      // distinct o, g, s, usemtl states
-  std::vector<std::uint32_t> state_of_face;            // per mesh face
-  std::array<std::string, 4> state;
-  std::map<std::array<std::string, 4>, std::uint32_t> state_index;
-  // Texture coordinates and normals: the lists, and per mesh face the index of each corner's
-  // (or -1), so that a new corner can reuse or interpolate the values of its origin face.
-  std::vector<std::vector<double>> lists[2];
-  std::vector<std::string> list_lines[2];
-  std::vector<std::array<long, 3>> corner[2];
-  std::size_t dropped_l = 0;
-  std::vector<std::string> lines;
-  {
-    std::size_t i = 0;
-    std::string cur;
-    while (i < text.size()) {
-      std::size_t j = text.find('\n', i);
-      if (j == std::string_view::npos) j = text.size();
-      std::string_view line = text.substr(i, j - i);
-      if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-      i = j + 1;
-      if (!line.empty() && line.back() == '\\') {
-        cur.append(line.substr(0, line.size() - 1));
-        cur.push_back(' ');
-        continue;
-      }
-      cur.append(line);
-      lines.push_back(std::move(cur));
-      cur.clear();
-    }
-    if (!cur.empty()) lines.push_back(std::move(cur));
-  }
-  for (const std::string& line : lines) {
-    std::string_view body(line);
-    const std::size_t hash = body.find('#');
-    auto tok = tokens_of(hash == std::string_view::npos ? body : body.substr(0, hash));
-    if (tok.empty()) {
-      kept.push_back(line);
-      continue;
-    }
-    const std::string_view kw = tok[0];
-    if (kw == "v") {
-      extras.emplace_back(tok.begin() + std::min<std::size_t>(4, tok.size()), tok.end());
-    } else if (kw == "f") {
-      auto [it, fresh] = state_index.try_emplace(state, static_cast<std::uint32_t>(states.size()));
-      if (fresh) states.push_back(state);
-      for (std::size_t c = 3; c < tok.size(); ++c) {
-        state_of_face.push_back(it->second);
-        for (int q = 0; q < 2; ++q)
-          corner[q].push_back({corner_part(tok[1], q + 1, lists[q].size()), corner_part(tok[c - 1], q + 1, lists[q].size()),
-                               corner_part(tok[c], q + 1, lists[q].size())});
-      }
-    } else if (kw == "vt" || kw == "vn") {
-      const int q = kw == "vt" ? 0 : 1;
-      std::vector<double> values;
-      for (std::size_t k = 1; k < tok.size(); ++k) {
-        double x = 0;
-        if (io::parse_double(tok[k], x)) values.push_back(x);
-      }
-      lists[q].push_back(std::move(values));
-      list_lines[q].push_back(line);
-    } else if (kw == "l" || kw == "p") {
-      ++dropped_l;
-    } else if (kw == "o" || kw == "g" || kw == "s" || kw == "usemtl") {
-      const int slot = kw == "o" ? 0 : kw == "g" ? 1 : kw == "s" ? 2 : 3;
-      state[std::size_t(slot)] = line;
-    } else {
-      kept.push_back(line);
-    }
-  }
-  if (extras.size() != doc.welded_of_source.size() || state_of_face.size() != doc.mesh.num_faces())
-    throw Error(doc.name, "", "internal: the OBJ file does not match its document");
-
-  // A vertex's entry when all its corners agree on one (-2: they differ, a seam; -1: none).
-  std::vector<long> unique_of[2];
-  for (int q = 0; q < 2; ++q) {
-    unique_of[q].assign(extras.size(), -1);
-    for (std::size_t f = 0; f < corner[q].size(); ++f)
-      for (std::size_t a = 0; a < 3; ++a) {
-        long& u = unique_of[q][doc.mesh.faces[3 * f + a]];
-        const long e = corner[q][f][a];
-        if (e < 0 || u == -2) continue;
-        u = u == -1 || u == e ? e : -2;
-      }
-  }
-
-  // Faces first (into a buffer): they decide which texture coordinates and normals are new.
-  std::vector<std::uint8_t> faces_text;
-  std::size_t faces_without[2] = {0, 0};
-  std::map<std::vector<std::pair<long, double>>, long> made[2];  // interpolated entry -> index
-  std::array<std::string, 4> current;
-  for (std::size_t f = 0; f < r.num_faces(); ++f) {
-    const std::uint32_t of = r.face_origin[f];
-    const auto& st = states[state_of_face[of]];
-    for (std::size_t k = 0; k < 4; ++k)
-      if (st[k] != current[k] && !st[k].empty()) {
-        append(faces_text, st[k]);
-        faces_text.push_back('\n');
-      }
-    current = st;
-    // Per list: every corner's entry, or none for the whole face.
-    long ref[2][3];
-    for (int q = 0; q < 2; ++q) {
-      bool ok = true;
-      for (int c = 0; c < 3 && ok; ++c) {
-        const std::size_t v = r.faces[3 * f + std::size_t(c)];
-        std::vector<std::pair<long, double>> combo;
-        for (std::size_t k = r.offsets[v]; k < r.offsets[v + 1] && ok; ++k) {
-          long e = -1;
-          for (int a = 0; a < 3; ++a)
-            if (doc.mesh.faces[3 * std::size_t(of) + std::size_t(a)] == r.sources[k]) e = corner[q][of][std::size_t(a)];
-          if (e < 0 && unique_of[q][r.sources[k]] >= 0) e = unique_of[q][r.sources[k]];  // not a seam vertex
-          if (e < 0) ok = false;
-          else combo.emplace_back(e, r.weights[k]);
-        }
-        if (!ok) break;
-        if (combo.size() == 1 && combo[0].second == 1.0) {
-          ref[q][c] = combo[0].first;
-          continue;
-        }
-        auto [it, fresh] = made[q].try_emplace(combo, long(lists[q].size()));
-        if (fresh) {
-          std::vector<double> value;
-          for (const auto& [e, w] : combo) {
-            const auto& src = lists[q][std::size_t(e)];
-            if (value.size() < src.size()) value.resize(src.size(), 0.0);
-            for (std::size_t k = 0; k < src.size(); ++k) value[k] += w * src[k];
-          }
-          if (q == 1) {  // normals stay unit vectors
-            double len = 0;
-            for (double x : value) len += x * x;
-            len = std::sqrt(len);
-            if (len > 0)
-              for (double& x : value) x /= len;
-          }
-          lists[q].push_back(value);
-          std::string l = q == 0 ? "vt" : "vn";
-          for (double x : value) {
-            std::vector<std::uint8_t> num;
-            io::append_double(num, x);
-            l += " " + std::string(num.begin(), num.end());
-          }
-          list_lines[q].push_back(l);
-        }
-        ref[q][c] = it->second;
-      }
-      if (!ok) {
-        for (int c = 0; c < 3; ++c) ref[q][c] = -1;
-        bool had = false;
-        for (int a = 0; a < 3; ++a) had = had || corner[q][of][std::size_t(a)] >= 0;
-        if (had) ++faces_without[q];
-      }
-    }
-    faces_text.push_back('f');
-    for (int c = 0; c < 3; ++c) {
-      faces_text.push_back(' ');
-      append_uint(faces_text, std::uint64_t(r.faces[3 * f + std::size_t(c)]) + 1);
-      if (ref[0][c] >= 0 || ref[1][c] >= 0) {
-        faces_text.push_back('/');
-        if (ref[0][c] >= 0) append_uint(faces_text, std::uint64_t(ref[0][c]) + 1);
-        if (ref[1][c] >= 0) {
-          faces_text.push_back('/');
-          append_uint(faces_text, std::uint64_t(ref[1][c]) + 1);
-        }
-      }
-    }
-    faces_text.push_back('\n');
-  }
-
-  Output out;
-  std::vector<std::uint8_t>& o = out.bytes;
-  for (const std::string& k : kept) {
-    append(o, k);
-    o.push_back('\n');
-  }
-  for (std::size_t i = 0; i < r.num_vertices(); ++i) {
-    o.push_back('v');
-    for (int k = 0; k < 3; ++k) {
-      o.push_back(' ');
-      io::append_double(o, r.positions[3 * i + std::size_t(k)]);
-    }
-    append_extras(o, r, i, extras, false);
-    o.push_back('\n');
-  }
-  for (int q = 0; q < 2; ++q)
-    for (const std::string& l : list_lines[q]) {
-      append(o, l);
-      o.push_back('\n');
-    }
-  o.insert(o.end(), faces_text.begin(), faces_text.end());
-  for (int q = 0; q < 2; ++q)
-    if (faces_without[q] > 0)
-      out.warnings.push_back(doc.name + ": " + std::to_string(faces_without[q]) + " OBJ face(s) lose their " +
-                             (q == 0 ? "texture coordinates" : "normals") +
-                             " (a new corner is not a combination of its origin face's corners or of seamless vertices)");
-  if (dropped_l > 0)
-    out.warnings.push_back(doc.name + ": " + std::to_string(dropped_l) +
-                           " OBJ line/point elements (l, p) are dropped by a topology change");
-  return out;
-}
-
 // ---- OFF ----------------------------------------------------------------------------------
 
 Output rewrite_off(const Document& doc, const Rewrite& r) {
@@ -410,29 +190,29 @@ Output rewrite_off(const Document& doc, const Rewrite& r) {
 
   Output out;
   std::vector<std::uint8_t>& o = out.bytes;
-  append(o, keyword);
+  io::append_text(o, keyword);
   o.push_back('\n');
-  append_uint(o, r.num_vertices());
+  io::append_uint(o, r.num_vertices());
   o.push_back(' ');
-  append_uint(o, r.num_faces());
-  append(o, " 0\n");
+  io::append_uint(o, r.num_faces());
+  io::append_text(o, " 0\n");
   for (std::size_t v = 0; v < r.num_vertices(); ++v) {
     for (int k = 0; k < 3; ++k) {
       if (k) o.push_back(' ');
       io::append_double(o, r.positions[3 * v + std::size_t(k)]);
     }
-    append_extras(o, r, v, extras, true);
+    io::append_extras(o, r, v, extras, true);
     o.push_back('\n');
   }
   for (std::size_t f = 0; f < r.num_faces(); ++f) {
     o.push_back('3');
     for (int k = 0; k < 3; ++k) {
       o.push_back(' ');
-      append_uint(o, r.faces[3 * f + std::size_t(k)]);
+      io::append_uint(o, r.faces[3 * f + std::size_t(k)]);
     }
     for (std::string_view t : face_extra[r.face_origin[f]]) {
       o.push_back(' ');
-      append(o, t);
+      io::append_text(o, t);
     }
     o.push_back('\n');
   }
@@ -488,27 +268,27 @@ Output rewrite_stl(const Document& doc, const Rewrite& r) {
   if (!first.empty() && first.back() == '\r') first.remove_suffix(1);
   std::string_view name = first.substr(5);
   while (!name.empty() && std::isspace(static_cast<unsigned char>(name.front()))) name.remove_prefix(1);
-  append(o, first);
+  io::append_text(o, first);
   o.push_back('\n');
   for (std::size_t f = 0; f < r.num_faces(); ++f) {
-    append(o, "facet normal");
+    io::append_text(o, "facet normal");
     for (double x : facet_normal(r, f)) {
       o.push_back(' ');
       io::append_double(o, x);
     }
-    append(o, "\n outer loop\n");
+    io::append_text(o, "\n outer loop\n");
     for (int c = 0; c < 3; ++c) {
-      append(o, "  vertex");
+      io::append_text(o, "  vertex");
       for (int k = 0; k < 3; ++k) {
         o.push_back(' ');
         io::append_double(o, r.positions[3 * std::size_t(r.faces[3 * f + std::size_t(c)]) + std::size_t(k)]);
       }
       o.push_back('\n');
     }
-    append(o, " endloop\nendfacet\n");
+    io::append_text(o, " endloop\nendfacet\n");
   }
-  append(o, "endsolid ");
-  append(o, name);
+  io::append_text(o, "endsolid ");
+  io::append_text(o, name);
   o.push_back('\n');
   return out;
 }
@@ -570,7 +350,7 @@ Output rewrite_document(const Document& doc, const Rewrite& r, const WriteOption
                            (target == Format::gltf || target == Format::glb);
   if (target == doc.format || gltf_family) {
     switch (doc.format) {
-      case Format::obj: return rewrite_obj(doc, r);
+      case Format::obj: return io::rewrite_obj(doc, r);
       case Format::off: return rewrite_off(doc, r);
       case Format::stl: return rewrite_stl(doc, r);
       case Format::ply: return io::rewrite_ply(doc, r);

@@ -1004,3 +1004,26 @@ TEST_CASE("OBJ: one grammar: a comment ending in a backslash is read and rewritt
     CHECK(o.find("# a comment that ends in a backslash \\ \n") != std::string::npos);
   }
 }
+
+TEST_CASE("OFF and STL: one grammar: the rewrite reads what the reader read (issue 15)") {
+  // STL: a solid named with the grammar's own keywords; the rewrite used to count its "facet"
+  // and "vertex" words as facets and corners (internal error).
+  const std::string stl =
+      "solid facet vertex vertex\nfacet normal 0 0 1\n outer loop\n  vertex 0 0 0\n  vertex 1 0 0\n  vertex 0 1 0\n"
+      " endloop\nendfacet\nendsolid facet vertex vertex\n";
+  // OFF: nOFF with its dimension and the counts on lines of their own, colours on vertex and
+  // face lines, a comment; the rewrite used to take the dimension line for the counts.
+  const std::string off = "nOFF\n3\n4 2 0\n0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255 # c\n1 1 0 9 9 9\n"
+                          "3 0 1 2 1 0 0\n3 1 3 2 0 1 0\n";
+  for (const auto& [text, name] : {std::pair{stl, "n.stl"}, std::pair{off, "n.off"}}) {
+    CAPTURE(name);
+    const wm::Document doc = read_text(text, name);
+    wm::Output out = wm::rewrite_document(doc, wm::identity_rewrite(doc));
+    const wm::Document back = wm::read_document(out.bytes, name);
+    CHECK(back.mesh.faces == doc.mesh.faces);
+    CHECK(back.mesh.positions == doc.mesh.positions);
+  }
+  const wm::Document doc = read_text(off, "n.off");
+  const std::string o = to_string(wm::rewrite_document(doc, wm::identity_rewrite(doc)).bytes);
+  CHECK(o == "nOFF\n3\n4 2 0\n0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255\n1 1 0 9 9 9\n3 0 1 2 1 0 0\n3 1 3 2 0 1 0\n");
+}

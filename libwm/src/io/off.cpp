@@ -13,10 +13,22 @@
 
 #include "io/formats.hpp"
 #include "io/text.hpp"
+#include "io/text_rewrite.hpp"
 #include "wm/error.hpp"
 
 namespace wm::io {
 namespace {
+
+struct Span {
+  std::size_t begin, end;  // bytes [begin, end) of the file
+};
+
+// What the reader records for the writer and the rewrite (one grammar: neither re-parses).
+struct OffLayout : TextLayout {
+  std::string_view keyword;         // "OFF", "COFF", … (a view into the document's bytes)
+  std::vector<Span> vertex_extra;   // per vertex: the numbers after x y z
+  std::vector<Span> face_extra;     // per mesh face (fan triangle): its polygon's colour
+};
 
 inline bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f' || c == '\n'; }
 
@@ -64,6 +76,23 @@ struct Lines {
   std::size_t remaining() const { return static_cast<std::size_t>(end - p); }
 };
 
+// The numbers after the ones a line must have (a vertex's x y z, a face's indices): their byte
+// span, each checked to be a number.
+template <class Fail>
+Span rest_of_line(Lines& in, const Fail& fail) {
+  std::string_view t;
+  Span span{0, 0};
+  bool first = true;
+  while (in.token(t)) {
+    double x;
+    if (!parse_double(t, x)) throw fail("'" + std::string(t) + "' is not a number");
+    if (first) span.begin = in.offset(t);
+    span.end = in.offset(t) + t.size();
+    first = false;
+  }
+  return span;
+}
+
 bool parse_count(std::string_view t, unsigned long long& n) {
   auto r = std::from_chars(t.data(), t.data() + t.size(), n);
   return r.ec == std::errc() && r.ptr == t.data() + t.size();
@@ -81,6 +110,7 @@ void read_off(Document& doc) {
   // Header keyword.
   if (!in.next() || !in.token(t)) throw InputError(file, at_line(1), "missing OFF header");
   if (t.size() < 3 || t.substr(t.size() - 3) != "OFF") throw fail("expected an OFF header, found '" + std::string(t) + "'");
+  const std::string_view header = t;
   const std::string_view prefix = t.substr(0, t.size() - 3);
   bool ndim = false;
   {
@@ -127,7 +157,8 @@ void read_off(Document& doc) {
     throw fail("header claims " + std::to_string(nv) + " vertices and " + std::to_string(nf) +
                " faces, more than the " + std::to_string(in.remaining()) + " remaining bytes can hold");
 
-  auto layout = std::make_shared<TextLayout>();
+  auto layout = std::make_shared<OffLayout>();
+  layout->keyword = header;
   Mesh& mesh = doc.mesh;
   mesh = Mesh{};
   mesh.positions.reserve(3 * nv);
@@ -144,10 +175,7 @@ void read_off(Document& doc) {
       mesh.positions.push_back(x);
       layout->add(in.offset(t), t.size());
     }
-    while (in.token(t)) {  // normal, colour, texture coordinates
-      double x;
-      if (!parse_double(t, x)) throw fail("'" + std::string(t) + "' is not a number");
-    }
+    layout->vertex_extra.push_back(rest_of_line(in, fail));  // normal, colour, texture coordinates
   }
   std::vector<std::uint32_t> poly, scratch;
   mesh.faces.reserve(3 * nf);
@@ -165,10 +193,8 @@ void read_off(Document& doc) {
         throw fail("vertex index " + std::to_string(i) + " is out of range (" + std::to_string(nv) + " vertices)");
       poly.push_back(static_cast<std::uint32_t>(i));
     }
-    while (in.token(t)) {  // face colour
-      double x;
-      if (!parse_double(t, x)) throw fail("'" + std::string(t) + "' is not a number");
-    }
+    const Span colour = rest_of_line(in, fail);
+    for (unsigned long long k = 2; k < n; ++k) layout->face_extra.push_back(colour);  // one per fan triangle
     if (has_repeated_index(poly.data(), poly.size(), scratch)) throw fail("degenerate face (a vertex is repeated)");
     append_fan(mesh.faces, poly.data(), poly.size());
   }
@@ -212,6 +238,68 @@ Output write_plain_off(const Mesh& mesh) {
     for (int k = 0; k < 3; ++k) {
       o.push_back(' ');
       put_uint(mesh.faces[3 * f + k]);
+    }
+    o.push_back('\n');
+  }
+  return out;
+}
+
+// ---- rewrite (a topology change) -------------------------------------------------------------
+
+namespace {
+
+std::vector<std::string_view> tokens_in(const Document& doc, Span span) {
+  std::vector<std::string_view> out;
+  const char* b = reinterpret_cast<const char*>(doc.bytes.data());
+  std::size_t i = span.begin;
+  while (i < span.end) {
+    while (i < span.end && is_space(b[i])) ++i;
+    std::size_t j = i;
+    while (j < span.end && !is_space(b[j])) ++j;
+    if (j > i) out.emplace_back(b + i, j - i);
+    i = j;
+  }
+  return out;
+}
+
+}  // namespace
+
+Output rewrite_off(const Document& doc, const Rewrite& r) {
+  const auto& layout = layout_as<OffLayout>(doc);
+  const std::size_t ns = doc.welded_of_source.size();
+  if (layout.vertex_extra.size() != ns || layout.face_extra.size() != doc.mesh.num_faces())
+    throw Error(doc.name, "", "internal: OFF layout does not match the document");
+  // 1. The extra numbers of every source vertex, as the reader found them.
+  std::vector<std::vector<std::string_view>> extras(ns);
+  for (std::size_t v = 0; v < ns; ++v) extras[v] = tokens_in(doc, layout.vertex_extra[v]);
+  // 2. Header and counts, the new vertices, the new faces with their origin's colour.
+  Output out;
+  std::vector<std::uint8_t>& o = out.bytes;
+  append_text(o, layout.keyword);
+  o.push_back('\n');
+  const std::string_view prefix = layout.keyword.substr(0, layout.keyword.size() - 3);
+  if (!prefix.empty() && prefix.back() == 'n') append_text(o, "3\n");  // nOFF: the dimension
+  append_uint(o, r.num_vertices());
+  o.push_back(' ');
+  append_uint(o, r.num_faces());
+  append_text(o, " 0\n");
+  for (std::size_t v = 0; v < r.num_vertices(); ++v) {
+    for (std::size_t k = 0; k < 3; ++k) {
+      if (k) o.push_back(' ');
+      append_double(o, r.positions[3 * v + k]);
+    }
+    append_extras(o, r, v, extras, true);
+    o.push_back('\n');
+  }
+  for (std::size_t f = 0; f < r.num_faces(); ++f) {
+    o.push_back('3');
+    for (std::size_t k = 0; k < 3; ++k) {
+      o.push_back(' ');
+      append_uint(o, r.faces[3 * f + k]);
+    }
+    for (std::string_view t : tokens_in(doc, layout.face_extra[r.face_origin[f]])) {
+      o.push_back(' ');
+      append_text(o, t);
     }
     o.push_back('\n');
   }

@@ -1,5 +1,6 @@
-// wm/rewrite.hpp: the Rewrite helpers, the dispatch, and the OBJ, OFF and STL rewriters.
-// PLY is in io/ply_rewrite.cpp, glTF in io/gltf/rewrite.cpp.
+// wm/rewrite.hpp: the Rewrite helpers, the checks and the dispatch. Each format's rewriter is
+// beside its reader (io/obj.cpp, io/off.cpp, io/stl.cpp, io/ply_rewrite.cpp, io/gltf/rewrite.cpp)
+// and reads the source through the reader's grammar (io/text_rewrite.hpp).
 #include "wm/rewrite.hpp"
 
 #include <algorithm>
@@ -100,38 +101,6 @@ void Rewrite::add_face(std::uint32_t a, std::uint32_t b, std::uint32_t c, std::u
 namespace {
 
 
-// Whitespace tokens of a text.
-std::vector<std::string_view> tokens_of(std::string_view s) {
-  std::vector<std::string_view> out;
-  std::size_t i = 0;
-  while (i < s.size()) {
-    while (i < s.size() && std::isspace(static_cast<unsigned char>(s[i]))) ++i;
-    std::size_t j = i;
-    while (j < s.size() && !std::isspace(static_cast<unsigned char>(s[j]))) ++j;
-    if (j > i) out.push_back(s.substr(i, j - i));
-    i = j;
-  }
-  return out;
-}
-
-// ASCII STL: number of corners of each facet, in order.
-std::vector<std::size_t> ascii_stl_corners(const Document& doc) {
-  std::string_view text(reinterpret_cast<const char*>(doc.bytes.data()), doc.bytes.size());
-  std::vector<std::size_t> corners;
-  bool in_facet = false;
-  for (std::string_view t : tokens_of(text)) {
-    if (t == "facet") {
-      corners.push_back(0);
-      in_facet = true;
-    } else if (t == "endfacet") {
-      in_facet = false;
-    } else if (t == "vertex" && in_facet) {
-      ++corners.back();
-    }
-  }
-  return corners;
-}
-
 void check(const Document& doc, const Rewrite& r) {
   const std::size_t ns = doc.welded_of_source.size(), nv = r.num_vertices(), nf = doc.mesh.num_faces();
   if (r.offsets.empty() || r.offsets.front() != 0 || r.offsets.back() != r.sources.size() ||
@@ -150,171 +119,13 @@ void check(const Document& doc, const Rewrite& r) {
   io::require_finite(r.positions, doc.name);
 }
 
-// ---- OFF ----------------------------------------------------------------------------------
-
-Output rewrite_off(const Document& doc, const Rewrite& r) {
-  std::string_view text(reinterpret_cast<const char*>(doc.bytes.data()), doc.bytes.size());
-  std::vector<std::vector<std::string_view>> rows;  // meaningful lines, tokens
-  std::size_t i = 0;
-  while (i < text.size()) {
-    std::size_t j = text.find('\n', i);
-    if (j == std::string_view::npos) j = text.size();
-    std::string_view line = text.substr(i, j - i);
-    i = j + 1;
-    const std::size_t hash = line.find('#');
-    if (hash != std::string_view::npos) line = line.substr(0, hash);
-    auto tok = tokens_of(line);
-    if (!tok.empty()) rows.push_back(std::move(tok));
-  }
-  const std::size_t ns = doc.welded_of_source.size();
-  if (rows.empty()) throw Error(doc.name, "", "internal: empty OFF");
-  std::string keyword(rows[0][0]);
-  std::size_t row = 1;
-  if (rows[0].size() == 1) ++row;  // the counts are on their own line
-  std::vector<std::vector<std::string_view>> extras(ns);
-  for (std::size_t v = 0; v < ns; ++v, ++row) {
-    if (row >= rows.size() || rows[row].size() < 3) throw Error(doc.name, "", "internal: OFF vertex rows");
-    extras[v].assign(rows[row].begin() + 3, rows[row].end());
-  }
-  // Face rows: colour tokens after the indices, one entry per triangle of the fan.
-  std::vector<std::vector<std::string_view>> face_extra;
-  for (; row < rows.size() && face_extra.size() < doc.mesh.num_faces(); ++row) {
-    long long ln = 0;
-    io::parse_int64(rows[row][0], ln);
-    const std::size_t n = ln < 0 ? 0 : std::size_t(ln);
-    if (n < 3 || n + 1 > rows[row].size()) throw Error(doc.name, "", "internal: OFF face rows");
-    std::vector<std::string_view> colour(rows[row].begin() + std::ptrdiff_t(n + 1), rows[row].end());
-    for (std::size_t t = 2; t < n; ++t) face_extra.push_back(colour);
-  }
-  if (face_extra.size() != doc.mesh.num_faces()) throw Error(doc.name, "", "internal: OFF face count");
-
-  Output out;
-  std::vector<std::uint8_t>& o = out.bytes;
-  io::append_text(o, keyword);
-  o.push_back('\n');
-  io::append_uint(o, r.num_vertices());
-  o.push_back(' ');
-  io::append_uint(o, r.num_faces());
-  io::append_text(o, " 0\n");
-  for (std::size_t v = 0; v < r.num_vertices(); ++v) {
-    for (int k = 0; k < 3; ++k) {
-      if (k) o.push_back(' ');
-      io::append_double(o, r.positions[3 * v + std::size_t(k)]);
-    }
-    io::append_extras(o, r, v, extras, true);
-    o.push_back('\n');
-  }
-  for (std::size_t f = 0; f < r.num_faces(); ++f) {
-    o.push_back('3');
-    for (int k = 0; k < 3; ++k) {
-      o.push_back(' ');
-      io::append_uint(o, r.faces[3 * f + std::size_t(k)]);
-    }
-    for (std::string_view t : face_extra[r.face_origin[f]]) {
-      o.push_back(' ');
-      io::append_text(o, t);
-    }
-    o.push_back('\n');
-  }
-  return out;
-}
-
-// ---- STL ----------------------------------------------------------------------------------
-
-std::array<double, 3> facet_normal(const Rewrite& r, std::size_t f) {
-  const double* a = &r.positions[3 * std::size_t(r.faces[3 * f])];
-  const double* b = &r.positions[3 * std::size_t(r.faces[3 * f + 1])];
-  const double* c = &r.positions[3 * std::size_t(r.faces[3 * f + 2])];
-  const double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, w[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
-  std::array<double, 3> n = {u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]};
-  const double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-  if (len > 0)
-    for (double& x : n) x /= len;
-  return n;
-}
-
-Output rewrite_stl(const Document& doc, const Rewrite& r) {
-  Output out;
-  std::vector<std::uint8_t>& o = out.bytes;
-  const std::vector<std::uint8_t>& d = doc.bytes;
-  if (io::is_binary_stl(d)) {
-    if (d.size() < 84) throw Error(doc.name, "", "internal: short STL");
-    o.assign(d.begin(), d.begin() + 80);
-    if (r.num_faces() > 0xFFFFFFFFull) throw OutputError(doc.name, "", "too many facets for a binary STL");
-    const std::uint32_t n = static_cast<std::uint32_t>(r.num_faces());
-    for (int k = 0; k < 4; ++k) o.push_back(static_cast<std::uint8_t>(n >> (8 * k)));
-    auto put = [&](double x) {
-      const float f = static_cast<float>(x);
-      if (!std::isfinite(f)) throw OutputError(doc.name, "", "a coordinate is not finite as a 32-bit float");
-      std::uint8_t b[4];
-      std::memcpy(b, &f, 4);
-      o.insert(o.end(), b, b + 4);
-    };
-    for (std::size_t f = 0; f < r.num_faces(); ++f) {
-      for (double x : facet_normal(r, f)) put(x);
-      for (int c = 0; c < 3; ++c)
-        for (int k = 0; k < 3; ++k) put(r.positions[3 * std::size_t(r.faces[3 * f + std::size_t(c)]) + std::size_t(k)]);
-      const std::size_t at = 84 + 50 * std::size_t(r.face_origin[f]) + 48;  // binary facet = mesh face
-      o.push_back(at + 1 < d.size() ? d[at] : 0);
-      o.push_back(at + 1 < d.size() ? d[at + 1] : 0);
-    }
-    return out;
-  }
-  // ASCII: "solid NAME" as in the source.
-  std::string_view text(reinterpret_cast<const char*>(d.data()), d.size());
-  std::size_t s = text.find("solid");
-  std::size_t e = text.find('\n', s);
-  std::string_view first = text.substr(s, e == std::string_view::npos ? std::string_view::npos : e - s);
-  if (!first.empty() && first.back() == '\r') first.remove_suffix(1);
-  std::string_view name = first.substr(5);
-  while (!name.empty() && std::isspace(static_cast<unsigned char>(name.front()))) name.remove_prefix(1);
-  io::append_text(o, first);
-  o.push_back('\n');
-  for (std::size_t f = 0; f < r.num_faces(); ++f) {
-    io::append_text(o, "facet normal");
-    for (double x : facet_normal(r, f)) {
-      o.push_back(' ');
-      io::append_double(o, x);
-    }
-    io::append_text(o, "\n outer loop\n");
-    for (int c = 0; c < 3; ++c) {
-      io::append_text(o, "  vertex");
-      for (int k = 0; k < 3; ++k) {
-        o.push_back(' ');
-        io::append_double(o, r.positions[3 * std::size_t(r.faces[3 * f + std::size_t(c)]) + std::size_t(k)]);
-      }
-      o.push_back('\n');
-    }
-    io::append_text(o, " endloop\nendfacet\n");
-  }
-  io::append_text(o, "endsolid ");
-  io::append_text(o, name);
-  o.push_back('\n');
-  return out;
-}
-
 }  // namespace
 
 std::vector<std::uint32_t> source_faces(const Document& doc) {
   switch (doc.format) {
     case Format::gltf:
     case Format::glb: return io::gltf_source_faces(doc);
-    case Format::stl: {
-      std::vector<std::uint32_t> out;
-      out.reserve(doc.mesh.faces.size());
-      if (io::is_binary_stl(doc.bytes)) {
-        for (std::uint32_t i = 0; i < doc.mesh.faces.size(); ++i) out.push_back(i);
-      } else {
-        std::uint32_t first = 0;
-        for (std::size_t n : ascii_stl_corners(doc)) {
-          for (std::size_t t = 1; t + 1 < n; ++t)
-            out.insert(out.end(), {first, first + std::uint32_t(t), first + std::uint32_t(t + 1)});
-          first += static_cast<std::uint32_t>(n);
-        }
-      }
-      if (out.size() != doc.mesh.faces.size()) throw Error(doc.name, "", "internal: STL facets do not match");
-      return out;
-    }
+    case Format::stl: return io::stl_source_faces(doc);
     default: return doc.mesh.faces;
   }
 }
@@ -351,8 +162,8 @@ Output rewrite_document(const Document& doc, const Rewrite& r, const WriteOption
   if (target == doc.format || gltf_family) {
     switch (doc.format) {
       case Format::obj: return io::rewrite_obj(doc, r);
-      case Format::off: return rewrite_off(doc, r);
-      case Format::stl: return rewrite_stl(doc, r);
+      case Format::off: return io::rewrite_off(doc, r);
+      case Format::stl: return io::rewrite_stl(doc, r);
       case Format::ply: return io::rewrite_ply(doc, r);
       case Format::gltf:
       case Format::glb: {

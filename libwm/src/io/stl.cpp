@@ -6,6 +6,7 @@
 // (design.md §11). Write: the source bytes with only the corner coordinates replaced; facet
 // normals, attribute bytes, the header and the solid names stay as in the source.
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <cfloat>
 #include <cmath>
@@ -13,6 +14,7 @@
 
 #include "io/formats.hpp"
 #include "io/text.hpp"
+#include "io/text_rewrite.hpp"
 #include "wm/error.hpp"
 
 namespace wm::io {
@@ -186,11 +188,17 @@ bool keyword_is(std::string_view t, const char* kw) {
   return true;
 }
 
+// What the ASCII reader records for the writer and the rewrite (one grammar: neither re-parses).
+struct StlAsciiLayout : TextLayout {
+  std::vector<std::uint32_t> corners;  // per facet, its corner count (a polygon has more than 3)
+  std::size_t solid_begin = 0, solid_end = 0;  // the first "solid NAME" line, without its newline
+};
+
 void read_ascii(Document& doc) {
   const char* b = reinterpret_cast<const char*>(doc.bytes.data());
   Tokens in{b, b, b + doc.bytes.size()};
   const std::string& file = doc.name;
-  auto layout = std::make_shared<TextLayout>();
+  auto layout = std::make_shared<StlAsciiLayout>();
   Mesh& mesh = doc.mesh;
   mesh = Mesh{};
   // Each corner takes at least 13 bytes ("vertex 0 0 0\n"); a rough guess is enough here.
@@ -212,7 +220,10 @@ void read_ascii(Document& doc) {
   };
 
   expect("solid");
+  layout->solid_begin = in.offset(t);
   in.skip_line();  // the solid's name
+  layout->solid_end = static_cast<std::size_t>(in.p - in.begin);
+  if (layout->solid_end > layout->solid_begin && in.p[-1] == '\r') --layout->solid_end;
   bool ended = false;
   while (in.next(t)) {
     if (ended) {
@@ -264,6 +275,7 @@ void read_ascii(Document& doc) {
       throw InputError(file, at_line(facet_line),
                        "degenerate facet " + std::to_string(facet) + " (two corners at the same position)");
     append_fan(mesh.faces, poly.data(), poly.size());
+    layout->corners.push_back(static_cast<std::uint32_t>(poly.size()));
     expect("endfacet");
     ++facet;
   }
@@ -344,6 +356,107 @@ bool is_binary_stl(const std::vector<std::uint8_t>& d) {
   for (std::size_t j = i, e = std::min(d.size(), i + 4096); j < e; ++j)
     if (d[j] < 32 && !std::isspace(d[j])) return true;
   return false;
+}
+
+// ---- rewrite (a topology change) -------------------------------------------------------------
+
+std::vector<std::uint32_t> stl_source_faces(const Document& doc) {
+  std::vector<std::uint32_t> out;
+  out.reserve(doc.mesh.faces.size());
+  if (const auto* ascii = dynamic_cast<const StlAsciiLayout*>(doc.layout.get())) {
+    std::uint32_t first = 0;
+    for (std::uint32_t n : ascii->corners) {
+      for (std::uint32_t t = 1; t + 1 < n; ++t) out.insert(out.end(), {first, first + t, first + t + 1});
+      first += n;
+    }
+  } else {
+    for (std::uint32_t i = 0; i < doc.mesh.faces.size(); ++i) out.push_back(i);
+  }
+  if (out.size() != doc.mesh.faces.size()) throw Error(doc.name, "", "internal: STL facets do not match");
+  return out;
+}
+
+namespace {
+
+std::array<double, 3> facet_normal(const Rewrite& r, std::size_t f) {
+  const double* a = &r.positions[3 * std::size_t(r.faces[3 * f])];
+  const double* b = &r.positions[3 * std::size_t(r.faces[3 * f + 1])];
+  const double* c = &r.positions[3 * std::size_t(r.faces[3 * f + 2])];
+  const double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, w[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+  std::array<double, 3> n = {u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]};
+  const double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+  if (len > 0)
+    for (double& x : n) x /= len;
+  return n;
+}
+
+// Binary: the source's 80-byte header, new facets with computed normals, each facet's attribute
+// bytes taken from its origin facet (a binary facet is a mesh face).
+Output rewrite_binary(const Document& doc, const Rewrite& r) {
+  const std::vector<std::uint8_t>& d = doc.bytes;
+  if (d.size() < kHeader) throw Error(doc.name, "", "internal: short STL");
+  if (r.num_faces() > 0xFFFFFFFFull) throw OutputError(doc.name, "", "too many facets for a binary STL");
+  Output out;
+  std::vector<std::uint8_t>& o = out.bytes;
+  o.assign(d.begin(), d.begin() + 80);
+  const std::uint32_t n = static_cast<std::uint32_t>(r.num_faces());
+  for (int k = 0; k < 4; ++k) o.push_back(static_cast<std::uint8_t>(n >> (8 * k)));
+  auto put = [&](double x) {
+    const float f = static_cast<float>(x);
+    if (!std::isfinite(f)) throw OutputError(doc.name, "", "a coordinate is not finite as a 32-bit float");
+    std::uint8_t b[4];
+    std::memcpy(b, &f, 4);
+    o.insert(o.end(), b, b + 4);
+  };
+  for (std::size_t f = 0; f < r.num_faces(); ++f) {
+    for (double x : facet_normal(r, f)) put(x);
+    for (std::size_t c = 0; c < 3; ++c)
+      for (std::size_t k = 0; k < 3; ++k) put(r.positions[3 * std::size_t(r.faces[3 * f + c]) + k]);
+    const std::size_t at = kHeader + kFacet * std::size_t(r.face_origin[f]) + 48;
+    o.push_back(at + 1 < d.size() ? d[at] : 0);
+    o.push_back(at + 1 < d.size() ? d[at + 1] : 0);
+  }
+  return out;
+}
+
+// ASCII: the source's first "solid NAME" line, new facets, "endsolid NAME".
+Output rewrite_ascii(const Document& doc, const Rewrite& r, const StlAsciiLayout& layout) {
+  std::string_view first(reinterpret_cast<const char*>(doc.bytes.data()) + layout.solid_begin,
+                         layout.solid_end - layout.solid_begin);
+  std::string_view name = first.substr(5);
+  while (!name.empty() && std::isspace(static_cast<unsigned char>(name.front()))) name.remove_prefix(1);
+  Output out;
+  std::vector<std::uint8_t>& o = out.bytes;
+  append_text(o, first);
+  o.push_back('\n');
+  for (std::size_t f = 0; f < r.num_faces(); ++f) {
+    append_text(o, "facet normal");
+    for (double x : facet_normal(r, f)) {
+      o.push_back(' ');
+      append_double(o, x);
+    }
+    append_text(o, "\n outer loop\n");
+    for (std::size_t c = 0; c < 3; ++c) {
+      append_text(o, "  vertex");
+      for (std::size_t k = 0; k < 3; ++k) {
+        o.push_back(' ');
+        append_double(o, r.positions[3 * std::size_t(r.faces[3 * f + c]) + k]);
+      }
+      o.push_back('\n');
+    }
+    append_text(o, " endloop\nendfacet\n");
+  }
+  append_text(o, "endsolid ");
+  append_text(o, name);
+  o.push_back('\n');
+  return out;
+}
+
+}  // namespace
+
+Output rewrite_stl(const Document& doc, const Rewrite& r) {
+  if (const auto* ascii = dynamic_cast<const StlAsciiLayout*>(doc.layout.get())) return rewrite_ascii(doc, r, *ascii);
+  return rewrite_binary(doc, r);
 }
 
 }  // namespace wm::io

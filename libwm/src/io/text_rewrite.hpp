@@ -19,6 +19,8 @@ Output rewrite_obj(const Document& doc, const Rewrite& r);
 Output rewrite_off(const Document& doc, const Rewrite& r);
 Output rewrite_stl(const Document& doc, const Rewrite& r);
 Output rewrite_ply(const Document& doc, const Rewrite& r);
+// The source corners of every face of an STL document (3 per face), from the reader's layout.
+std::vector<std::uint32_t> stl_source_faces(const Document& doc);
 
 // The source term of new vertex i with the largest weight (the first of equals).
 std::uint32_t dominant_source(const Rewrite& r, std::size_t i);

@@ -35,6 +35,17 @@ if(WM_SANITIZE)
   add_compile_options(-fsanitize=${WM_SANITIZE} -fno-omit-frame-pointer)
   add_link_options(-fsanitize=${WM_SANITIZE})
 endif()
+# libFuzzer targets of fuzz/ (clang only, a build folder of its own: CC=clang CXX=clang++
+# cmake -B build-fuzz -DWM_FUZZ=ON -DWM_BUILD_TESTS=OFF -DWM_BUILD_BENCH=OFF; docs/reliability.md).
+option(WM_FUZZ "Build the libFuzzer targets of fuzz/ with ASan and UBSan (clang)" OFF)
+if(WM_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "WM_FUZZ needs clang (libFuzzer): CXX=clang++")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # ---- libwm ---------------------------------------------------------------
 add_library(wm
@@ -125,7 +136,7 @@ if(WM_BUILD_TESTS)
     add_executable(${name} tests/${name}.cpp ${ARGN})
     target_link_libraries(${name} PRIVATE wm_test_support)
     target_compile_options(${name} PRIVATE ${WM_WARNINGS})
-    doctest_discover_tests(${name})
+    doctest_discover_tests(${name} PROPERTIES LABELS ${name})  # ctest -L/-LE by executable
   endfunction()
   wm_add_test(test_mesh)
   wm_add_test(test_io_formats)
@@ -153,6 +164,11 @@ if(WM_BUILD_TESTS)
   # Golden compatibility: files marked by 0.1.0 detected with the same figures (tests/golden/).
   wm_add_test(test_golden)
   add_dependencies(test_golden wm-detect)
+endif()
+
+# ---- fuzz targets (WM_FUZZ) -------------------------------------------------
+if(WM_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 
 # ---- benchmark -----------------------------------------------------------

@@ -9,6 +9,8 @@ packages=(
   libdraco-dev libopenmesh-dev libboost-math-dev libsodium-dev doctest-dev
   # The experiments of pipelines/ (docs/results.md): JSON in shell, plots, headless renders.
   jq gnuplot-nox fonts-dejavu-core f3d xvfb xauth libgl1-mesa-dri
+  # The fuzz targets of fuzz/ (.ci/run, docs/reliability.md): clang with libFuzzer's runtime.
+  clang libclang-rt-14-dev
 )
 # Node.js runs the glTF validator; a machine may already have it from elsewhere (with its own npm).
 command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)

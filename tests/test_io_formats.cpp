@@ -980,6 +980,7 @@ TEST_CASE("OBJ: one grammar: a comment ending in a backslash is read and rewritt
       "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n"
       "g side # another \\\n"
       "f 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n"
+      "bevel off\n57 0\n"  // kept; not statements detection opens an OBJ with: written after the vertices
       "vt 0 \\\n 0\n";  // a real continuation: vt 0 0
   const wm::Document doc = read_text(text, "c.obj");
   REQUIRE(doc.mesh.num_vertices() == 4);

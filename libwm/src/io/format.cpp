@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cstring>
+#include <string_view>
 
 #include "io/formats.hpp"
 #include "wm/document.hpp"
@@ -39,6 +40,10 @@ Format format_from_extension(const std::string& path) {
 
 bool is_mesh_format(Format f) { return f != Format::unknown && f != Format::wmc; }
 
+namespace io {
+bool opens_obj(std::string_view keyword);
+}
+
 namespace {
 
 bool starts_with(const std::uint8_t* d, std::size_t n, const char* magic) {
@@ -70,12 +75,7 @@ bool looks_like_obj(const std::uint8_t* d, std::size_t n) {
     }
     std::size_t j = i;
     while (j < n && !std::isspace(d[j])) ++j;
-    std::string kw(reinterpret_cast<const char*>(d + i), j - i);
-    static const char* const keywords[] = {"v", "vt", "vn", "vp", "f", "l", "p", "o", "g", "s",
-                                           "mtllib", "usemtl", "usemap", "maplib", "cstype", "deg"};
-    for (const char* k : keywords)
-      if (kw == k) return true;
-    return false;
+    return io::opens_obj(std::string_view(reinterpret_cast<const char*>(d + i), j - i));
   }
   return false;
 }
@@ -83,6 +83,14 @@ bool looks_like_obj(const std::uint8_t* d, std::size_t n) {
 }  // namespace
 
 namespace io {
+bool opens_obj(std::string_view keyword) {
+  static const char* const keywords[] = {"v", "vt", "vn", "vp", "f", "l", "p", "o", "g", "s",
+                                         "mtllib", "usemtl", "usemap", "maplib", "cstype", "deg"};
+  for (const char* k : keywords)
+    if (keyword == k) return true;
+  return false;
+}
+
 const char* foreign_signature(const std::uint8_t* d, std::size_t n) {
   // Signatures of the files most often given by mistake (images, archives, documents, programs).
   // PNG shares five of its eight magic bytes with .wmc (0x89 and the CR LF SUB LF tail).

@@ -34,6 +34,10 @@ bool ply_type_from_name(std::string_view name, PlyType& type);  // "uchar", "flo
 // or a "solid" header is followed by control bytes.
 bool is_binary_stl(const std::vector<std::uint8_t>& bytes);
 
+// True for the OBJ statements that make content detection take a file for OBJ when one is its
+// first statement (v, vt, vn, f, o, g, mtllib, …).
+bool opens_obj(std::string_view keyword);
+
 // The kind of a file that is certainly not a mesh ("a PNG image", "a ZIP archive"), recognised by
 // its signature, or nullptr. detect_format returns Format::unknown for such a file.
 const char* foreign_signature(const std::uint8_t* data, std::size_t size);

@@ -477,7 +477,15 @@ Output rewrite_obj(const Document& doc, const Rewrite& r) {
   // 3. Kept statements, the new vertices with their extra numbers, vt and vn, the faces.
   Output out;
   std::vector<std::uint8_t>& o = out.bytes;
-  for (std::string_view k : src.kept) append_statement(o, k);
+  // A statement that content detection does not take for OBJ (an unknown one, kept) goes after
+  // the vertices, so that the file written is still recognised as OBJ.
+  std::vector<std::string_view> later;
+  for (std::string_view k : src.kept) {
+    std::string_view kw = k.substr(std::min(k.size(), k.find_first_not_of(" \t\r\v\f")));
+    kw = kw.substr(0, kw.find_first_of(" \t\r\v\f\\#"));
+    if (kw.empty() || opens_obj(kw)) append_statement(o, k);
+    else later.push_back(k);
+  }
   for (std::size_t i = 0; i < r.num_vertices(); ++i) {
     o.push_back('v');
     for (std::size_t k = 0; k < 3; ++k) {
@@ -487,6 +495,7 @@ Output rewrite_obj(const Document& doc, const Rewrite& r) {
     append_extras(o, r, i, src.extras, false);
     o.push_back('\n');
   }
+  for (std::string_view k : later) append_statement(o, k);
   for (int q = 0; q < 2; ++q)
     for (const std::string& l : src.list_lines[q]) append_statement(o, l);
   o.insert(o.end(), faces.text.begin(), faces.text.end());

@@ -121,9 +121,11 @@ Ply parse(const Document& doc) {
     {
       std::size_t i = 0;
       while (i < line.size()) {
-        while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
+        // The reader's header grammar (io/ply.cpp parse_header): space, tab and CR separate.
+        auto blank = [](char c) { return c == ' ' || c == '\t' || c == '\r'; };
+        while (i < line.size() && blank(line[i])) ++i;
         std::size_t j = i;
-        while (j < line.size() && line[j] != ' ' && line[j] != '\t') ++j;
+        while (j < line.size() && !blank(line[j])) ++j;
         if (j > i) tok.push_back(line.substr(i, j - i));
         i = j;
       }
@@ -137,7 +139,8 @@ Ply parse(const Document& doc) {
     if (tok[0] == "element" && tok.size() == 3) {
       Element e;
       e.name = tok[1];
-      e.count = std::stoull(tok[2]);
+      auto r = std::from_chars(tok[2].data(), tok[2].data() + tok[2].size(), e.count);
+      if (r.ec != std::errc() || r.ptr != tok[2].data() + tok[2].size()) throw Error(doc.name, "", "internal: PLY count");
       e.header_line = at;
       ply.elements.push_back(std::move(e));
     }

@@ -12,6 +12,7 @@
 
 #include "io/formats.hpp"
 #include "io/text.hpp"
+#include "io/text_rewrite.hpp"
 #include "wm/error.hpp"
 #include "wm/rewrite.hpp"
 
@@ -227,156 +228,188 @@ std::string type_name(Ty t) {
 
 }  // namespace
 
-Output rewrite_ply(const Document& doc, const Rewrite& r) {
-  Ply ply = parse(doc);
-  int vi = -1, fi = -1;
-  for (std::size_t e = 0; e < ply.elements.size(); ++e) {
-    if (ply.elements[e].name == "vertex") vi = int(e);
-    if (ply.elements[e].name == "face") fi = int(e);
-  }
-  if (vi < 0) throw Error(doc.name, "", "internal: PLY without vertex element");
-  const Element& ve = ply.elements[std::size_t(vi)];
-  if (ve.count != doc.welded_of_source.size()) throw Error(doc.name, "", "internal: PLY vertex count");
+namespace {
 
-  // Mesh face → item of the face element (or npos: from a tristrip), in reading order.
-  constexpr std::size_t npos = std::size_t(-1);
-  std::vector<std::size_t> face_item;
-  for (const Element& e : ply.elements) {
-    const bool face = e.name == "face", strips = e.name == "tristrips";
-    if (!face && !strips) continue;
-    int li = e.find("vertex_indices");
-    if (li < 0) li = e.find("vertex_index");
-    if (li < 0) throw Error(doc.name, "", "internal: PLY face list");
-    for (std::size_t i = 0; i < e.count; ++i) {
-      std::size_t at = e.start[i];
-      for (int k = 0; k < li; ++k) at += e.props[std::size_t(k)].list ? 1 + std::size_t(e.vals[at]) : 1;
-      const std::size_t n = std::size_t(e.vals[at]);
-      const double* idx = &e.vals[at + 1];
-      if (face) {
-        for (std::size_t t = 2; t < n; ++t) face_item.push_back(i);
-      } else {
+constexpr std::size_t kFromStrip = std::size_t(-1);
+
+// Offset in e.vals of property k of item i.
+std::size_t prop_at(const Element& e, std::size_t i, std::size_t k) {
+  std::size_t at = e.start[i];
+  for (std::size_t q = 0; q < k; ++q) at += e.props[q].list ? 1 + std::size_t(e.vals[at]) : 1;
+  return at;
+}
+
+int index_list_of(const Element& e) {
+  int li = e.find("vertex_indices");
+  return li < 0 ? e.find("vertex_index") : li;
+}
+
+// The rewrite of one PLY document, as named steps (rewrite_ply below lists them).
+struct PlyRewriter {
+  const Document& doc;
+  const Rewrite& r;
+  Ply ply;
+  int vi = -1, fi = -1;                  // the vertex and face elements
+  const Element* old_face = nullptr;     // the source's face element, if any
+  Element fe;                            // the new face element's declaration
+  int li = -1;                           // its index list
+  std::vector<std::size_t> face_item;    // mesh face -> item of the face element, or kFromStrip
+  bool binary = false, big = false;
+  Output out;
+
+  PlyRewriter(const Document& d, const Rewrite& rw) : doc(d), r(rw), ply(parse(d)) {}
+
+  const Element& vertex_element() const { return ply.elements[std::size_t(vi)]; }
+
+  // 1. Which elements are the vertices and the faces.
+  void locate_elements() {
+    for (std::size_t e = 0; e < ply.elements.size(); ++e) {
+      if (ply.elements[e].name == "vertex") vi = int(e);
+      if (ply.elements[e].name == "face") fi = int(e);
+    }
+    if (vi < 0) throw Error(doc.name, "", "internal: PLY without vertex element");
+    if (vertex_element().count != doc.welded_of_source.size()) throw Error(doc.name, "", "internal: PLY vertex count");
+    if (fi >= 0) old_face = &ply.elements[std::size_t(fi)];
+    binary = ply.encoding != 0;
+    big = ply.encoding == 2;
+  }
+
+  // 2. Mesh face -> the face item it comes from (kFromStrip: a triangle of a strip), in the
+  // reader's order: polygons as fans, strips without their joining triangles.
+  void map_faces() {
+    for (const Element& e : ply.elements) {
+      const bool face = e.name == "face", strips = e.name == "tristrips";
+      if (!face && !strips) continue;
+      const int list = index_list_of(e);
+      if (list < 0) throw Error(doc.name, "", "internal: PLY face list");
+      for (std::size_t i = 0; i < e.count; ++i) {
+        const std::size_t at = prop_at(e, i, std::size_t(list));
+        const std::size_t n = std::size_t(e.vals[at]);
+        const double* idx = &e.vals[at + 1];
+        if (face) {
+          for (std::size_t t = 2; t < n; ++t) face_item.push_back(i);
+          continue;
+        }
         std::size_t s0 = 0;
         for (std::size_t j = 0; j <= n; ++j) {
           if (j < n && idx[j] >= 0) continue;
           for (std::size_t q = s0; q + 2 < j; ++q)
-            if (idx[q] != idx[q + 1] && idx[q + 1] != idx[q + 2] && idx[q] != idx[q + 2]) face_item.push_back(npos);
+            if (idx[q] != idx[q + 1] && idx[q + 1] != idx[q + 2] && idx[q] != idx[q + 2]) face_item.push_back(kFromStrip);
           s0 = j + 1;
         }
       }
     }
+    if (face_item.size() != doc.mesh.num_faces()) throw Error(doc.name, "", "internal: PLY face count");
   }
-  if (face_item.size() != doc.mesh.num_faces()) throw Error(doc.name, "", "internal: PLY face count");
 
-  // The new face element: the old one's declaration (index type widened when needed), or a plain one.
-  Element fe;
-  int li = -1;
-  if (fi >= 0) {
-    fe = ply.elements[std::size_t(fi)];
-    li = fe.find("vertex_indices");
-    if (li < 0) li = fe.find("vertex_index");
-  } else {
-    fe.name = "face";
-    Prop pr;
-    pr.name = "vertex_indices";
-    pr.list = true;
-    pr.count_type = Ty::u8;
-    pr.type = Ty::i32;
-    fe.props.push_back(pr);
-    li = 0;
-  }
-  {
+  // 3. The new face element: the old one's declaration (index type widened when needed), or a
+  // plain one.
+  void declare_faces() {
+    if (old_face) {
+      fe = *old_face;
+      li = index_list_of(fe);
+    } else {
+      fe.name = "face";
+      Prop pr;
+      pr.name = "vertex_indices";
+      pr.list = true;
+      pr.count_type = Ty::u8;
+      pr.type = Ty::i32;
+      fe.props.push_back(pr);
+      li = 0;
+    }
     Prop& lp = fe.props[std::size_t(li)];
     double lo, hi;
     range_of(lp.type, lo, hi);
     if (double(r.num_vertices()) - 1 > hi || !is_int(lp.type)) lp.type = Ty::u32;
   }
-  const Element* old_face = fi >= 0 ? &ply.elements[std::size_t(fi)] : nullptr;
 
-  const bool binary = ply.encoding != 0, big = ply.encoding == 2;
-  Output out;
-  std::vector<std::uint8_t>& o = out.bytes;
-  auto line = [&](const std::string& s) {
-    o.insert(o.end(), s.begin(), s.end());
-    o.push_back('\n');
-  };
-  // Header: the old lines, the vertex and face counts updated, tristrips left out, a face
-  // element added after the vertex element if there was none.
-  std::vector<int> skip(ply.header.size(), 0);
-  for (const Element& e : ply.elements)
-    if (e.name == "tristrips") {
-      skip[e.header_line] = 1;
-      for (const Prop& pr : e.props) skip[pr.header_line] = 1;
-    }
-  auto prop_line = [&](const Prop& pr) {
+  void line(const std::string& s) {
+    out.bytes.insert(out.bytes.end(), s.begin(), s.end());
+    out.bytes.push_back('\n');
+  }
+  static std::string prop_line(const Prop& pr) {
     return pr.list ? "property list " + type_name(pr.count_type) + " " + type_name(pr.type) + " " + pr.name
                    : "property " + type_name(pr.type) + " " + pr.name;
-  };
-  for (std::size_t h = 0; h < ply.header.size(); ++h) {
-    if (skip[h]) continue;
-    bool done = false;
-    for (std::size_t e = 0; e < ply.elements.size() && !done; ++e) {
+  }
+
+  // The replacement of header line h, if it declares the vertex or face element or a face
+  // property; false to keep the line.
+  bool replace_header_line(std::size_t h) {
+    for (std::size_t e = 0; e < ply.elements.size(); ++e) {
       const Element& el = ply.elements[e];
       if (el.header_line == h && int(e) == vi) {
         line("element vertex " + std::to_string(r.num_vertices()));
-        done = true;
-      } else if (el.header_line == h && int(e) == fi) {
-        line("element face " + std::to_string(r.num_faces()));
-        done = true;
-      } else if (int(e) == fi) {
-        for (std::size_t k = 0; k < el.props.size(); ++k)
-          if (el.props[k].header_line == h) {
-            line(prop_line(fe.props[k]));
-            done = true;
-          }
+        return true;
       }
+      if (el.header_line == h && int(e) == fi) {
+        line("element face " + std::to_string(r.num_faces()));
+        return true;
+      }
+      if (int(e) != fi) continue;
+      for (std::size_t k = 0; k < el.props.size(); ++k)
+        if (el.props[k].header_line == h) {
+          line(prop_line(fe.props[k]));
+          return true;
+        }
     }
-    if (done) continue;
-    const std::string& text = ply.header[h];
-    if (text.rfind("end_header", 0) == 0 && fi < 0 && r.num_faces() > 0) {
-      // A face element at the end of the header (its data follow the other elements).
-      line("element face " + std::to_string(r.num_faces()));
-      line(prop_line(fe.props[0]));
-    }
-    line(text);
+    return false;
   }
 
-  auto put = [&](Ty t, double v) {
-    if (binary) put_binary(o, t, v, big);
-    else put_ascii(o, t, v);
-  };
-  auto sep = [&](bool first) {
-    if (!binary && !first) o.push_back(' ');
-  };
-  auto end_item = [&]() {
-    if (!binary) o.push_back('\n');
-  };
+  // 4. Header: the old lines, the vertex and face counts updated, tristrips left out, a face
+  // element added at the end if there was none.
+  void write_header() {
+    std::vector<char> skip(ply.header.size(), 0);
+    for (const Element& e : ply.elements)
+      if (e.name == "tristrips") {
+        skip[e.header_line] = 1;
+        for (const Prop& pr : e.props) skip[pr.header_line] = 1;
+      }
+    for (std::size_t h = 0; h < ply.header.size(); ++h) {
+      if (skip[h] || replace_header_line(h)) continue;
+      const std::string& text = ply.header[h];
+      if (text.rfind("end_header", 0) == 0 && fi < 0 && r.num_faces() > 0) {
+        // A face element at the end of the header (its data follow the other elements).
+        line("element face " + std::to_string(r.num_faces()));
+        line(prop_line(fe.props[0]));
+      }
+      line(text);
+    }
+  }
 
-  // Offset of property k within item i of element e.
-  auto prop_at = [](const Element& e, std::size_t i, std::size_t k) {
-    std::size_t at = e.start[i];
-    for (std::size_t q = 0; q < k; ++q) at += e.props[q].list ? 1 + std::size_t(e.vals[at]) : 1;
-    return at;
-  };
+  void put(Ty t, double v) {
+    if (binary) put_binary(out.bytes, t, v, big);
+    else put_ascii(out.bytes, t, v);
+  }
+  void sep(bool first) {
+    if (!binary && !first) out.bytes.push_back(' ');
+  }
+  void end_item() {
+    if (!binary) out.bytes.push_back('\n');
+  }
+  // A list property copied: its count, then its values.
+  void copy_list(const Prop& pr, const Element& e, std::size_t at) {
+    const std::size_t n = std::size_t(e.vals[at]);
+    put(pr.count_type, double(n));
+    for (std::size_t q = 0; q < n; ++q) {
+      sep(false);
+      put(pr.type, e.vals[at + 1 + q]);
+    }
+  }
 
-  auto write_vertices = [&]() {
+  // 5. The new vertices: x y z from the rewrite, other scalars interpolated, lists copied from
+  // the dominant source.
+  void write_vertices() {
+    const Element& ve = vertex_element();
     const int xyz[3] = {ve.find("x"), ve.find("y"), ve.find("z")};
     for (std::size_t v = 0; v < r.num_vertices(); ++v) {
-      std::size_t dom = r.offsets[v];
-      for (std::size_t k = r.offsets[v] + 1; k < r.offsets[v + 1]; ++k)
-        if (r.weights[k] > r.weights[dom]) dom = k;
-      const std::size_t ds = r.sources[dom];
+      const std::size_t ds = dominant_source(r, v);
       const std::string place = "vertex " + std::to_string(v);
       for (std::size_t k = 0; k < ve.props.size(); ++k) {
         const Prop& pr = ve.props[k];
         sep(k == 0);
-        if (pr.list) {  // copied from the dominant source
-          const std::size_t at = prop_at(ve, ds, k);
-          const std::size_t n = std::size_t(ve.vals[at]);
-          put(pr.count_type, double(n));
-          for (std::size_t q = 0; q < n; ++q) {
-            sep(false);
-            put(pr.type, ve.vals[at + 1 + q]);
-          }
+        if (pr.list) {
+          copy_list(pr, ve, prop_at(ve, ds, k));
           continue;
         }
         double value = 0;
@@ -393,8 +426,37 @@ Output rewrite_ply(const Document& doc, const Rewrite& r) {
       }
       end_item();
     }
-  };
-  auto write_faces = [&]() {
+  }
+
+  // Per-corner (u, v) pairs of new face f: each new corner gets the weighted sum of the pairs of
+  // its sources among the origin polygon's corners; none for the face if one is missing.
+  void write_texcoord(const Prop& pr, std::size_t f, std::size_t item, std::size_t at) {
+    const std::size_t vat = prop_at(*old_face, item, std::size_t(li));
+    const std::size_t nc = std::size_t(old_face->vals[vat]);
+    const std::size_t n = std::size_t(old_face->vals[at]);
+    double uv[6] = {0, 0, 0, 0, 0, 0};
+    bool ok = n == 2 * nc;
+    for (std::size_t c = 0; c < 3 && ok; ++c) {
+      const std::size_t v = r.faces[3 * f + c];
+      for (std::size_t q = r.offsets[v]; q < r.offsets[v + 1] && ok; ++q) {
+        std::size_t found = nc;
+        for (std::size_t j = 0; j < nc; ++j)
+          if (old_face->vals[vat + 1 + j] == double(r.sources[q])) found = j;
+        if (found == nc) ok = false;
+        else
+          for (std::size_t t = 0; t < 2; ++t) uv[2 * c + t] += r.weights[q] * old_face->vals[at + 1 + 2 * found + t];
+      }
+    }
+    put(pr.count_type, ok ? 6 : 0);
+    if (!ok) return;
+    for (double x : uv) {
+      sep(false);
+      put(pr.type, fit(pr.type, x, doc, "face " + std::to_string(f)));
+    }
+  }
+
+  // 6. The new faces: triangles, the other properties from the origin face (none from a strip).
+  void write_faces() {
     for (std::size_t f = 0; f < r.num_faces(); ++f) {
       const std::size_t item = face_item[r.face_origin[f]];
       for (std::size_t k = 0; k < fe.props.size(); ++k) {
@@ -402,92 +464,60 @@ Output rewrite_ply(const Document& doc, const Rewrite& r) {
         sep(k == 0);
         if (int(k) == li) {
           put(pr.count_type, 3);
-          for (int c = 0; c < 3; ++c) {
+          for (std::size_t c = 0; c < 3; ++c) {
             sep(false);
-            put(pr.type, r.faces[3 * f + std::size_t(c)]);
+            put(pr.type, r.faces[3 * f + c]);
           }
-          continue;
-        }
-        if (!old_face || item == npos) {  // from a strip: no face properties
-          if (pr.list) put(pr.count_type, 0);
-          else put(pr.type, 0);
-          continue;
-        }
-        const std::size_t at = prop_at(*old_face, item, k);
-        if (pr.list && pr.name == "texcoord" && li >= 0) {
-          // Per-corner (u, v) pairs: each new corner gets the weighted sum of the pairs of its
-          // sources among the origin polygon's corners; none for the face if one is missing.
-          const std::size_t vat = prop_at(*old_face, item, std::size_t(li));
-          const std::size_t nc = std::size_t(old_face->vals[vat]);
-          const std::size_t n = std::size_t(old_face->vals[at]);
-          double uv[6] = {0, 0, 0, 0, 0, 0};
-          bool ok = n == 2 * nc;
-          for (int c = 0; c < 3 && ok; ++c) {
-            const std::size_t v = r.faces[3 * f + std::size_t(c)];
-            for (std::size_t q = r.offsets[v]; q < r.offsets[v + 1] && ok; ++q) {
-              std::size_t found = nc;
-              for (std::size_t j = 0; j < nc; ++j)
-                if (old_face->vals[vat + 1 + j] == double(r.sources[q])) found = j;
-              if (found == nc) ok = false;
-              else
-                for (int t = 0; t < 2; ++t)
-                  uv[2 * c + t] += r.weights[q] * old_face->vals[at + 1 + 2 * found + std::size_t(t)];
-            }
-          }
-          put(pr.count_type, ok ? 6 : 0);
-          if (ok)
-            for (double x : uv) {
-              sep(false);
-              put(pr.type, fit(pr.type, x, doc, "face " + std::to_string(f)));
-            }
-          continue;
-        }
-        if (pr.list) {
-          const std::size_t n = std::size_t(old_face->vals[at]);
-          put(pr.count_type, double(n));
-          for (std::size_t q = 0; q < n; ++q) {
-            sep(false);
-            put(pr.type, old_face->vals[at + 1 + q]);
-          }
+        } else if (!old_face || item == kFromStrip) {
+          put(pr.list ? pr.count_type : pr.type, 0);
+        } else if (pr.list && pr.name == "texcoord" && li >= 0) {
+          write_texcoord(pr, f, item, prop_at(*old_face, item, k));
+        } else if (pr.list) {
+          copy_list(pr, *old_face, prop_at(*old_face, item, k));
         } else {
-          put(pr.type, old_face->vals[at]);
+          put(pr.type, old_face->vals[prop_at(*old_face, item, k)]);
         }
       }
       end_item();
     }
-  };
+  }
 
-  for (std::size_t e = 0; e < ply.elements.size(); ++e) {
-    const Element& el = ply.elements[e];
-    if (int(e) == vi) {
-      write_vertices();
-    } else if (int(e) == fi) {
-      write_faces();
-    } else if (el.name == "tristrips") {
-      continue;
-    } else {
-      for (std::size_t i = 0; i < el.count; ++i) {
-        std::size_t at = el.start[i];
-        for (std::size_t k = 0; k < el.props.size(); ++k) {
-          const Prop& pr = el.props[k];
-          sep(k == 0);
-          if (pr.list) {
-            const std::size_t n = std::size_t(el.vals[at++]);
-            put(pr.count_type, double(n));
-            for (std::size_t q = 0; q < n; ++q) {
-              sep(false);
-              put(pr.type, el.vals[at++]);
-            }
-          } else {
-            put(pr.type, el.vals[at++]);
-          }
-        }
-        end_item();
+  // Every other element, copied item by item.
+  void copy_element(const Element& el) {
+    for (std::size_t i = 0; i < el.count; ++i) {
+      for (std::size_t k = 0; k < el.props.size(); ++k) {
+        const Prop& pr = el.props[k];
+        sep(k == 0);
+        const std::size_t at = prop_at(el, i, k);
+        if (pr.list) copy_list(pr, el, at);
+        else put(pr.type, el.vals[at]);
       }
+      end_item();
     }
   }
-  if (fi < 0 && r.num_faces() > 0) write_faces();
-  return out;
+
+  // 7. The elements in their order (tristrips folded into the faces).
+  void write_elements() {
+    for (std::size_t e = 0; e < ply.elements.size(); ++e) {
+      const Element& el = ply.elements[e];
+      if (int(e) == vi) write_vertices();
+      else if (int(e) == fi) write_faces();
+      else if (el.name != "tristrips") copy_element(el);
+    }
+    if (fi < 0 && r.num_faces() > 0) write_faces();
+  }
+};
+
+}  // namespace
+
+Output rewrite_ply(const Document& doc, const Rewrite& r) {
+  PlyRewriter w(doc, r);  // parses the source
+  w.locate_elements();
+  w.map_faces();
+  w.declare_faces();
+  w.write_header();
+  w.write_elements();
+  return std::move(w.out);
 }
 
 }  // namespace wm::io

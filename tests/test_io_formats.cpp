@@ -1028,3 +1028,19 @@ TEST_CASE("OFF and STL: one grammar: the rewrite reads what the reader read (iss
   const std::string o = to_string(wm::rewrite_document(doc, wm::identity_rewrite(doc)).bytes);
   CHECK(o == "nOFF\n3\n4 2 0\n0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255\n1 1 0 9 9 9\n3 0 1 2 1 0 0\n3 1 3 2 0 1 0\n");
 }
+
+TEST_CASE("counts that promise more than the file holds, and counts beyond 64 bits, are refused") {
+  // Each file is a few dozen bytes; a reader that allocated for its count first would ask for
+  // gigabytes (the fuzz targets run with a 2 GB limit and would report it).
+  const std::string ply_head = "ply\nformat binary_little_endian 1.0\nelement vertex ";
+  const std::string ply_props = "\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+  CHECK_INPUT_ERROR(to_bytes(ply_head + "4294967295" + ply_props + "abcdefghijkl"), "c.ply", "vertex 1",
+                    "announces 4294967295 items");
+  CHECK_INPUT_ERROR(to_bytes(ply_head + "99999999999999999999" + ply_props), "c.ply", "line 3", "is not an element count");
+  CHECK_INPUT_ERROR(to_bytes("OFF\n4000000000 1 0\n0 0 0\n"), "c.off", "line 2", "more than the");
+  CHECK_INPUT_ERROR(to_bytes("OFF\n3 4000000000 0\n0 0 0\n1 0 0\n0 1 0\n"), "c.off", "line 2", "more than the");
+  CHECK_INPUT_ERROR(to_bytes("OFF\n18446744073709551616 1 0\n"), "c.off", "line 2", "is not a vertex count");
+  Bytes stl(84 + 50, 0);
+  stl[80] = stl[81] = stl[82] = stl[83] = 0xff;  // 4294967295 facets announced, 1 present
+  CHECK_INPUT_ERROR(stl, "c.stl", "facet 1", "truncated binary STL");
+}

@@ -64,30 +64,29 @@ inline wm::ReadOptions read_options() {
   return o;
 }
 
-// The output reads back as the same format, with the same face count when `same_faces` (not
-// after moving the positions of a format that welds equal positions, STL or glTF: two float
-// coordinates may round together).
-inline void check_reads_back(const wm::Output& out, const wm::Document& doc, const char* what, bool same_faces) {
+// The output, with its sidecar files (a .gltf's buffers), reads back as the same format with the
+// same face count.
+inline void check_reads_back(const wm::Output& out, const wm::Document& doc, const char* what) {
   wm::Document back;
   try {
-    back = wm::read_document(out.bytes, doc.name, read_options());
+    back = wm::read_document(out.bytes, doc.name, read_options(), out.sidecars);
   } catch (const wm::InputError& e) {
     finding(what, std::string("output does not read back: ") + e.what());
   }
   if (back.format != doc.format) finding(what, "output changed format");
-  if (same_faces && back.mesh.num_faces() != doc.mesh.num_faces()) finding(what, "output changed the face count");
+  if (back.mesh.num_faces() != doc.mesh.num_faces()) finding(what, "output changed the face count");
 }
 
 // Reads `bytes` and checks the two properties of a reader target (read.cpp) on what it accepts.
 inline void check_document(const std::vector<std::uint8_t>& bytes, wm::Format format) {
   const wm::Document doc = wm::read_document(bytes, std::string("fuzz.") + wm::format_name(format), read_options());
-  // 1. Positions moved (scaled by 1 + 2^-10 and shifted): only the coordinate tokens change.
+  // 1. Positions moved (doubled: exact in float and double, so distinct corners stay distinct
+  // in STL and glTF, which weld equal positions): only the coordinate tokens change.
   std::vector<double> moved = doc.mesh.positions;
-  for (double& x : moved) x = x * (1.0 + 1.0 / 1024) + 0.25;
-  const bool welds = format == wm::Format::stl || format == wm::Format::gltf || format == wm::Format::glb;
-  guarded([&] { check_reads_back(wm::write_document(doc, moved, {}), doc, "write_document", !welds); });
+  for (double& x : moved) x *= 2;
+  guarded([&] { check_reads_back(wm::write_document(doc, moved, {}), doc, "write_document"); });
   // 2. The identity topology rewrite.
-  guarded([&] { check_reads_back(wm::rewrite_document(doc, wm::identity_rewrite(doc), {}), doc, "rewrite", true); });
+  guarded([&] { check_reads_back(wm::rewrite_document(doc, wm::identity_rewrite(doc), {}), doc, "rewrite"); });
 }
 
 }  // namespace wmfuzz

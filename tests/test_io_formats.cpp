@@ -1044,3 +1044,31 @@ TEST_CASE("counts that promise more than the file holds, and counts beyond 64 bi
   stl[80] = stl[81] = stl[82] = stl[83] = 0xff;  // 4294967295 facets announced, 1 present
   CHECK_INPUT_ERROR(stl, "c.stl", "facet 1", "truncated binary STL");
 }
+
+TEST_CASE("fuzz regressions: every input kept in fuzz/regressions/ is refused or round-trips") {
+  // The properties of the reader fuzz targets (fuzz/harness.hpp), on the inputs that broke them.
+  std::size_t files = 0;
+  for (const char* target : {"obj", "ply", "off", "stl"}) {
+    const std::string dir = wmtest::source_dir() + "/fuzz/regressions/" + target;
+    if (!wmtest::file_exists(dir)) continue;
+    for (const std::string& name : wmtest::list_dir(dir)) {
+      CAPTURE(name);
+      ++files;
+      const Bytes bytes = wmtest::read_bytes(dir + "/" + name);
+      wm::Document doc;
+      try {
+        doc = wm::read_document(bytes, name);
+      } catch (const wm::InputError&) {
+        continue;  // refused with a message: fine
+      }
+      std::vector<double> moved = doc.mesh.positions;
+      for (double& x : moved) x *= 2;
+      for (const wm::Output& out : {wm::write_document(doc, moved), wm::rewrite_document(doc, wm::identity_rewrite(doc))}) {
+        const wm::Document back = wm::read_document(out.bytes, name);
+        CHECK(back.format == doc.format);
+        CHECK(back.mesh.faces == doc.mesh.faces);
+      }
+    }
+  }
+  CHECK(files >= 2);
+}

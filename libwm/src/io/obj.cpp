@@ -481,9 +481,11 @@ Output rewrite_obj(const Document& doc, const Rewrite& r) {
   // the vertices, so that the file written is still recognised as OBJ.
   std::vector<std::string_view> later;
   for (std::string_view k : src.kept) {
-    std::string_view kw = k.substr(std::min(k.size(), k.find_first_not_of(" \t\r\v\f")));
-    kw = kw.substr(0, kw.find_first_of(" \t\r\v\f\\#"));
-    if (kw.empty() || opens_obj(kw)) append_statement(o, k);
+    const std::string_view body = k.substr(std::min(k.size(), k.find_first_not_of(" \t\r\v\f")));
+    const std::string_view kw = body.substr(0, body.find_first_of(" \t\r\v\f\\#"));
+    // First: blank lines, comments, and statements that open with an OBJ keyword (not with a
+    // continuation, "\\\n mtllib": detection reads the bytes, not the grammar).
+    if (body.empty() || body.front() == '#' || (!kw.empty() && opens_obj(kw))) append_statement(o, k);
     else later.push_back(k);
   }
   for (std::size_t i = 0; i < r.num_vertices(); ++i) {

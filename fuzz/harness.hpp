@@ -80,6 +80,9 @@ inline void check_reads_back(const wm::Output& out, const wm::Document& doc, con
 // Reads `bytes` and checks the two properties of a reader target (read.cpp) on what it accepts.
 inline void check_document(const std::vector<std::uint8_t>& bytes, wm::Format format) {
   const wm::Document doc = wm::read_document(bytes, std::string("fuzz.") + wm::format_name(format), read_options());
+  // A document without faces (a file of comments, a truncated OBJ) is read, but every tool refuses
+  // it and its rewrite is rightly empty: nothing to check.
+  if (doc.mesh.num_faces() == 0) return;
   // 1. Positions moved (doubled: exact in float and double, so distinct corners stay distinct
   // in STL and glTF, which weld equal positions): only the coordinate tokens change.
   std::vector<double> moved = doc.mesh.positions;

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs the libFuzzer targets of fuzz/ (docs/reliability.md).
 #
-#   fuzz/run.sh [-t SECONDS] [-j JOBS] [-b BUILD_DIR] [TARGET...]
+#   fuzz/run.sh [-t SECONDS] [-j JOBS] [-b BUILD_DIR] [-x "LIBFUZZER ARGS"] [TARGET...]
 #
 # Each target first replays its seed corpus (fuzz/corpus/<target>/) and its regression inputs
 # (fuzz/regressions/<target>/), then fuzzes for SECONDS (default 30: the smoke run of .ci/run;
@@ -10,17 +10,20 @@
 # leak, timeout (25 s for one input) or out-of-memory (2 GB) is saved to
 # BUILD_DIR/fuzz-work/<target>/artifacts/ and makes the script exit 1. JOBS targets run at once
 # (default 1). Without TARGET: every target. Prints one line per target: executions, coverage.
+# -x passes more libFuzzer arguments, e.g. -x "-fork=1 -ignore_crashes=1 -ignore_timeouts=1" to
+# go on after a finding (to measure a target that has an open one, fuzz/regressions/open/).
 # Build first: CC=clang CXX=clang++ cmake -S . -B build-fuzz -DWM_FUZZ=ON -DWM_BUILD_TESTS=OFF
 #   -DWM_BUILD_BENCH=OFF && cmake --build build-fuzz --target fuzz
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-seconds=30 jobs=1 build=build-fuzz
-while getopts "t:j:b:" opt; do
+seconds=30 jobs=1 build=build-fuzz extra=""
+while getopts "t:j:b:x:" opt; do
   case $opt in
     t) seconds=$OPTARG ;;
     j) jobs=$OPTARG ;;
     b) build=$OPTARG ;;
+    x) extra=$OPTARG ;;
     *) echo "usage: fuzz/run.sh [-t SECONDS] [-j JOBS] [-b BUILD_DIR] [TARGET...]" >&2; exit 2 ;;
   esac
 done
@@ -49,6 +52,8 @@ run_one() {
   local args=(-max_total_time="$seconds" -timeout=25 -rss_limit_mb=2048 -print_final_stats=1
               -artifact_prefix="$work/artifacts/")
   [ -n "$dict" ] && args+=(-dict="$dict")
+  # shellcheck disable=SC2206
+  [ -n "$extra" ] && args+=($extra)
   local status=0
   "$bin" "${args[@]}" "$work/corpus" "${seeds[@]}" > "$work/log" 2>&1 || status=$?
   local execs cov
@@ -63,7 +68,7 @@ run_one() {
 }
 
 export -f run_one dict_of
-export build seconds
+export build seconds extra
 failed=0
 printf '%s\n' "${targets[@]}" | xargs -P "$jobs" -I{} bash -c 'run_one {}' || failed=1
 exit $failed

@@ -943,7 +943,9 @@ TEST_CASE("detection: images, archives and other binary files are not mesh files
       {{0x1f, 0x8b, 8, 0, 0, 0, 0, 0}, "a gzip file"},
       {{'%', 'P', 'D', 'F', '-', '1', '.', '7', '\n'}, "a PDF document"},
   };
-  for (const auto& [head, what] : foreign) {
+  for (const auto& item : foreign) {  // not a structured binding: clang cannot capture one
+    const Bytes& head = item.first;
+    const std::string& what = item.second;
     // Padded to look like a truncated binary STL too (control bytes after 84 bytes).
     for (std::size_t size : {head.size(), std::size_t(300), std::size_t(5000)}) {
       Bytes b = head;
@@ -1016,7 +1018,9 @@ TEST_CASE("OFF and STL: one grammar: the rewrite reads what the reader read (iss
   // face lines, a comment; the rewrite used to take the dimension line for the counts.
   const std::string off = "nOFF\n3\n4 2 0\n0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255 # c\n1 1 0 9 9 9\n"
                           "3 0 1 2 1 0 0\n3 1 3 2 0 1 0\n";
-  for (const auto& [text, name] : {std::pair{stl, "n.stl"}, std::pair{off, "n.off"}}) {
+  for (const auto& item : {std::pair{stl, "n.stl"}, std::pair{off, "n.off"}}) {
+    const std::string& text = item.first;
+    const char* name = item.second;
     CAPTURE(name);
     const wm::Document doc = read_text(text, name);
     wm::Output out = wm::rewrite_document(doc, wm::identity_rewrite(doc));

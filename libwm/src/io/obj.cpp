@@ -482,9 +482,9 @@ Output rewrite_obj(const Document& doc, const Rewrite& r) {
   std::vector<std::string_view> later;
   for (std::string_view k : src.kept) {
     const std::string_view body = k.substr(std::min(k.size(), k.find_first_not_of(" \t\r\v\f")));
-    const std::string_view kw = body.substr(0, body.find_first_of(" \t\r\v\f\\#"));
-    // First: blank lines, comments, and statements that open with an OBJ keyword (not with a
-    // continuation, "\\\n mtllib": detection reads the bytes, not the grammar).
+    const std::string_view kw = body.substr(0, body.find_first_of(" \t\r\v\f\n"));
+    // First: blank lines, comments, and statements whose first word, as content detection reads
+    // it (up to white space), is an OBJ keyword: not "v#" nor a continuation "\\\n mtllib".
     if (body.empty() || body.front() == '#' || (!kw.empty() && opens_obj(kw))) append_statement(o, k);
     else later.push_back(k);
   }

@@ -25,6 +25,8 @@ if ((tests)); then
   packages+=(python3 slurm-wlm munge)
   # The tools' tests: man pages rendered (man -l), bash and zsh completions run.
   packages+=(man-db groff-base zsh)
+  # The fuzz targets of fuzz/ (docs/reliability.md): clang with libFuzzer's runtime.
+  packages+=(clang libclang-rt-14-dev)
   # Node.js runs the glTF validator; a machine may already have it from elsewhere (with its own npm).
   command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
 fi

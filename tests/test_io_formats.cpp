@@ -15,6 +15,7 @@
 #include "test_support.hpp"
 #include "wm/document.hpp"
 #include "wm/error.hpp"
+#include "wm/rewrite.hpp"
 
 namespace {
 
@@ -918,4 +919,160 @@ TEST_CASE("large: a 1M-face binary PLY reads and writes back exactly") {
   CHECK(doc.mesh.faces == big.faces);
   CHECK(out.bytes.size() == file.size());
   CHECK(wm::read_document(out.bytes, "big2.ply").mesh.positions == p);
+}
+
+// ---- hardening regressions (issue 17: parsers; issue 11: detection; issue 15: one grammar) ----
+
+TEST_CASE("OBJ: the most negative index is refused, not negated (UBSan: -LLONG_MIN)") {
+  const std::string head = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+  CHECK_INPUT_ERROR(to_bytes(head + "f -9223372036854775808 1 2\n"), "m.obj", "line 4", "refers before the first vertex");
+  CHECK_INPUT_ERROR(to_bytes(head + "f -9223372036854775807 1 2\n"), "m.obj", "line 4", "refers before the first vertex");
+  // One past the range of long long is not a number at all (from_chars reports the overflow).
+  CHECK_INPUT_ERROR(to_bytes(head + "f -9223372036854775809 1 2\n"), "m.obj", "line 4", "is not a face vertex");
+  CHECK_INPUT_ERROR(to_bytes(head + "f 99999999999999999999 1 2\n"), "m.obj", "line 4", "is not a face vertex");
+  CHECK_INPUT_ERROR(to_bytes(head + "f 4294967296 1 2\n"), "m.obj", "line 4", "is too large");
+  CHECK(read_text(head + "f -3 -2 -1\n", "m.obj").mesh.faces == std::vector<std::uint32_t>{0, 1, 2});
+}
+
+TEST_CASE("detection: images, archives and other binary files are not mesh files") {
+  // PNG shares five of its eight magic bytes with .wmc; before the fix it was "a damaged .wmc".
+  const std::vector<std::pair<Bytes, std::string>> foreign = {
+      {{0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n', 0, 0, 0, 13, 'I', 'H', 'D', 'R'}, "a PNG image"},
+      {{0xff, 0xd8, 0xff, 0xe0, 0, 16, 'J', 'F', 'I', 'F', 0}, "a JPEG image"},
+      {{'P', 'K', 3, 4, 20, 0, 0, 0, 8, 0}, "a ZIP archive"},
+      {{0x1f, 0x8b, 8, 0, 0, 0, 0, 0}, "a gzip file"},
+      {{'%', 'P', 'D', 'F', '-', '1', '.', '7', '\n'}, "a PDF document"},
+  };
+  for (const auto& item : foreign) {  // not a structured binding: clang cannot capture one
+    const Bytes& head = item.first;
+    const std::string& what = item.second;
+    // Padded to look like a truncated binary STL too (control bytes after 84 bytes).
+    for (std::size_t size : {head.size(), std::size_t(300), std::size_t(5000)}) {
+      Bytes b = head;
+      wmtest::Rng rng(size);
+      while (b.size() < size) b.push_back(std::uint8_t(rng.next()));
+      CAPTURE(what);
+      CAPTURE(size);
+      CHECK(wm::detect_format(b.data(), b.size()) == wm::Format::unknown);
+      for (const char* name : {"x.png", "x.wmc", "x.stl", "x.obj"})
+        CHECK_INPUT_ERROR(b, name, "byte 0", "not a mesh file: " + what);
+    }
+  }
+  // Binary junk without a known signature: not a mesh file either (and not a .wmc stream).
+  Bytes junk(64);
+  wmtest::Rng rng(3);
+  for (auto& c : junk) c = std::uint8_t(rng.next() | 0x80);
+  CHECK_INPUT_ERROR(junk, "junk.bin", "", "not a mesh file: unrecognised format");
+}
+
+TEST_CASE("detection: a .wmc magic with one or two bytes damaged is still routed to the stream reader") {
+  const Bytes magic = {0x89, 'W', 'M', 'C', '\r', '\n', 0x1a, '\n', 1, 0, 0, 0, 0, 0, 0, 0};
+  for (std::size_t k = 0; k < 8; ++k) {
+    Bytes b = magic;
+    b[k] ^= 0x20;
+    CHECK(wm::detect_format(b.data(), b.size()) == wm::Format::wmc);
+  }
+}
+
+TEST_CASE("OBJ: one grammar: a comment ending in a backslash is read and rewritten alike (issue 15)") {
+  // The reader ends a comment at its newline; the rewriter used to join the next line to it
+  // (as a continuation), lose the `v` statement and fail with an internal error (exit 5).
+  const std::string text =
+      "# a comment that ends in a backslash \\\n"
+      "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n"
+      "g side # another \\\n"
+      "f 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n"
+      "bevel off\n57 0\n"  // kept; not statements detection opens an OBJ with: written after the vertices
+      "vt 0 \\\n 0\n";  // a real continuation: vt 0 0
+  const wm::Document doc = read_text(text, "c.obj");
+  REQUIRE(doc.mesh.num_vertices() == 4);
+  REQUIRE(doc.mesh.num_faces() == 4);
+  // The identity rewrite and a reversal of the vertex order both give the same mesh back.
+  wm::Rewrite id = wm::identity_rewrite(doc);
+  wm::Rewrite rev;
+  rev.offsets = {0};
+  for (std::uint32_t v = 4; v-- > 0;) rev.add_vertex({{v, 1.0}}, &doc.mesh.positions[3 * v]);
+  for (std::size_t f = 0; f < 4; ++f)
+    rev.add_face(3 - doc.mesh.faces[3 * f], 3 - doc.mesh.faces[3 * f + 1], 3 - doc.mesh.faces[3 * f + 2],
+                 static_cast<std::uint32_t>(f));
+  for (const wm::Rewrite* r : {&id, &rev}) {
+    wm::Output out = wm::rewrite_document(doc, *r);
+    const wm::Document back = wm::read_document(out.bytes, "c.obj");
+    CHECK(back.mesh.num_vertices() == 4);
+    CHECK(back.mesh.faces == r->faces);
+    CHECK(back.mesh.positions == r->positions);
+    // The comments are kept, and a backslash that ends one is followed by a space: no reader
+    // can take it for a continuation.
+    const std::string o = to_string(out.bytes);
+    CHECK(o.find("# a comment that ends in a backslash \\ \n") != std::string::npos);
+  }
+}
+
+TEST_CASE("OFF and STL: one grammar: the rewrite reads what the reader read (issue 15)") {
+  // STL: a solid named with the grammar's own keywords; the rewrite used to count its "facet"
+  // and "vertex" words as facets and corners (internal error).
+  const std::string stl =
+      "solid facet vertex vertex\nfacet normal 0 0 1\n outer loop\n  vertex 0 0 0\n  vertex 1 0 0\n  vertex 0 1 0\n"
+      " endloop\nendfacet\nendsolid facet vertex vertex\n";
+  // OFF: nOFF with its dimension and the counts on lines of their own, colours on vertex and
+  // face lines, a comment; the rewrite used to take the dimension line for the counts.
+  const std::string off = "nOFF\n3\n4 2 0\n0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255 # c\n1 1 0 9 9 9\n"
+                          "3 0 1 2 1 0 0\n3 1 3 2 0 1 0\n";
+  for (const auto& item : {std::pair{stl, "n.stl"}, std::pair{off, "n.off"}}) {
+    const std::string& text = item.first;
+    const char* name = item.second;
+    CAPTURE(name);
+    const wm::Document doc = read_text(text, name);
+    wm::Output out = wm::rewrite_document(doc, wm::identity_rewrite(doc));
+    const wm::Document back = wm::read_document(out.bytes, name);
+    CHECK(back.mesh.faces == doc.mesh.faces);
+    CHECK(back.mesh.positions == doc.mesh.positions);
+  }
+  const wm::Document doc = read_text(off, "n.off");
+  const std::string o = to_string(wm::rewrite_document(doc, wm::identity_rewrite(doc)).bytes);
+  CHECK(o == "nOFF\n3\n4 2 0\n0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255\n1 1 0 9 9 9\n3 0 1 2 1 0 0\n3 1 3 2 0 1 0\n");
+}
+
+TEST_CASE("counts that promise more than the file holds, and counts beyond 64 bits, are refused") {
+  // Each file is a few dozen bytes; a reader that allocated for its count first would ask for
+  // gigabytes (the fuzz targets run with a 2 GB limit and would report it).
+  const std::string ply_head = "ply\nformat binary_little_endian 1.0\nelement vertex ";
+  const std::string ply_props = "\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+  CHECK_INPUT_ERROR(to_bytes(ply_head + "4294967295" + ply_props + "abcdefghijkl"), "c.ply", "vertex 1",
+                    "announces 4294967295 items");
+  CHECK_INPUT_ERROR(to_bytes(ply_head + "99999999999999999999" + ply_props), "c.ply", "line 3", "is not an element count");
+  CHECK_INPUT_ERROR(to_bytes("OFF\n4000000000 1 0\n0 0 0\n"), "c.off", "line 2", "more than the");
+  CHECK_INPUT_ERROR(to_bytes("OFF\n3 4000000000 0\n0 0 0\n1 0 0\n0 1 0\n"), "c.off", "line 2", "more than the");
+  CHECK_INPUT_ERROR(to_bytes("OFF\n18446744073709551616 1 0\n"), "c.off", "line 2", "is not a vertex count");
+  Bytes stl(84 + 50, 0);
+  stl[80] = stl[81] = stl[82] = stl[83] = 0xff;  // 4294967295 facets announced, 1 present
+  CHECK_INPUT_ERROR(stl, "c.stl", "facet 1", "truncated binary STL");
+}
+
+TEST_CASE("fuzz regressions: every input kept in fuzz/regressions/ is refused or round-trips") {
+  // The properties of the reader fuzz targets (fuzz/harness.hpp), on the inputs that broke them.
+  std::size_t files = 0;
+  for (const char* target : {"obj", "ply", "off", "stl"}) {
+    const std::string dir = wmtest::source_dir() + "/fuzz/regressions/" + target;
+    if (!wmtest::file_exists(dir)) continue;
+    for (const std::string& name : wmtest::list_dir(dir)) {
+      CAPTURE(name);
+      ++files;
+      const Bytes bytes = wmtest::read_bytes(dir + "/" + name);
+      wm::Document doc;
+      try {
+        doc = wm::read_document(bytes, name);
+      } catch (const wm::InputError&) {
+        continue;  // refused with a message: fine
+      }
+      std::vector<double> moved = doc.mesh.positions;
+      for (double& x : moved) x *= 2;
+      for (const wm::Output& out : {wm::write_document(doc, moved), wm::rewrite_document(doc, wm::identity_rewrite(doc))}) {
+        const wm::Document back = wm::read_document(out.bytes, name);
+        CHECK(back.format == doc.format);
+        CHECK(back.mesh.faces == doc.mesh.faces);
+      }
+    }
+  }
+  CHECK(files >= 2);
 }

@@ -560,7 +560,7 @@ TEST_CASE("wm-embed reports the z of the mark it made, and warns when the margin
   CHECK(js["z_needed"].get<double>() == doctest::Approx(wm::z_threshold(wm::bonferroni(1e-8, jd["tests"].get<std::size_t>()))));
   // A fortieth of the default strength leaves z ≈ 3.9, under the threshold: the warning says so
   // on stderr and in the JSON, and the file is still written (the user decides).
-  auto weak = run(tool("wm-embed") + " --json --gamma 0.00001 --key k " + q(blob) + " -o " + q(dir + "/weak.obj"));
+  auto weak = run(tool("wm-embed") + " --json --gamma 0.000003 --key k " + q(blob) + " -o " + q(dir + "/weak.obj"));
   REQUIRE(weak.status == 0);
   auto jw = nlohmann::json::parse(weak.out);
   CHECK(jw["z"].get<double>() < jw["z_needed"].get<double>() + 2);

@@ -1,7 +1,10 @@
 #!/usr/bin/env python3
 """Lists the functions and lambdas of C++ sources longer than a limit (default 120 lines).
 
-Usage: function_lengths.py [--max N] FILE_OR_DIR...   exit 1 if any is longer, 0 otherwise.
+Usage: function_lengths.py [--max N] [--except FILE:NAME]... FILE_OR_DIR...
+exit 1 if any function not excepted is longer, 0 otherwise. --except names a known long function
+still to be split (FILE is a path suffix, NAME the text before its parameter list), so that the
+check still catches every new one.
 A function is a brace block whose header ends in a parameter list (with optional qualifiers or
 a trailing return type) and is not a control statement; its length counts the lines from the
 header's first line to the closing brace. Comments, strings and character literals are ignored.
@@ -68,9 +71,13 @@ def functions(path):
 
 
 def main(argv):
-    limit = 120
-    if len(argv) > 1 and argv[0] == '--max':
-        limit, argv = int(argv[1]), argv[2:]
+    limit, excepted = 120, []
+    while len(argv) > 1 and argv[0] in ('--max', '--except'):
+        if argv[0] == '--max':
+            limit = int(argv[1])
+        else:
+            excepted.append(argv[1].rsplit(':', 1))
+        argv = argv[2:]
     files = []
     for a in argv:
         if os.path.isdir(a):
@@ -81,7 +88,7 @@ def main(argv):
     bad = 0
     for f in sorted(files):
         for line, length, name in functions(f):
-            if length > limit:
+            if length > limit and not any(f.endswith(ef) and name.endswith(en) for ef, en in excepted):
                 print(f'{f}:{line}: {length} lines: {name}')
                 bad += 1
     if bad:

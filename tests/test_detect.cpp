@@ -115,7 +115,7 @@ std::vector<double> brute_residual(const std::vector<double>& f, const std::vect
 
 }  // namespace
 
-TEST_CASE("erfc_inv and the z threshold match the reference values of algorithms.md 6.1 / 6.4") {
+TEST_CASE("erfc_inv and the z threshold match the reference values of docs/algorithms.md 6.1 / 6.4") {
   struct Ref {
     double pf, erfcinv, tau;
   };

@@ -1,4 +1,4 @@
-// Recovery of the 1-to-4 hierarchy (wm/hierarchy.hpp; design.md §3; algorithms.md §1).
+// Recovery of the 1-to-4 hierarchy (wm/hierarchy.hpp; docs/design.md §3; docs/algorithms.md §1).
 #include <doctest/doctest.h>
 
 #include <algorithm>
@@ -231,7 +231,7 @@ TEST_CASE("two edge components, and components touching at a vertex") {
     CHECK(h2.depth() == 2);
     CHECK(h2.stop_reason.find("level 3 below the input: component 0 (18 faces)") != std::string::npos);
   }
-  SUBCASE("two subdivided icosahedra sharing one base vertex (algorithms.md §1.5)") {
+  SUBCASE("two subdivided icosahedra sharing one base vertex (docs/algorithms.md §1.5)") {
     Known c = build_known(wmtest::icosahedron(), 2, 0.05, 0.5, 25);
     Mesh g = merge(a.mesh, c.mesh, 2.0);
     // Weld vertex 0 of the second copy onto vertex 0 of the first (both base vertices).

@@ -1,5 +1,5 @@
 // OBJ, PLY, OFF and STL: reading, source-preserving writing, bare-mesh writing, bad input.
-// design.md §11-13; docs/formats.md.
+// docs/design.md §11-13; docs/formats.md.
 #include <doctest/doctest.h>
 
 #include <algorithm>

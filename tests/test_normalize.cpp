@@ -1,4 +1,4 @@
-// Pose normalization (design.md §4): invariance to similarity transforms and to vertex/face
+// Pose normalization (docs/design.md §4): invariance to similarity transforms and to vertex/face
 // order, exact inverse, the formulas against closed forms and quadrature, and the fourth-moment
 // frame of shapes with equal eigenvalues (cube, square prism, sphere) with its variants.
 #include <doctest/doctest.h>

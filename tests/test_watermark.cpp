@@ -1,4 +1,4 @@
-// The whole method on meshes (paper §4-§6; design.md §4-§9): detection power at the default
+// The whole method on meshes (paper §4-§6; docs/design.md §4-§9): detection power at the default
 // level, invariance, calibration of the false-alarm rate, imperceptibility, determinism.
 #include <doctest/doctest.h>
 

@@ -65,7 +65,7 @@ TEST_CASE("subdivide_midpoint: the reference split, deterministic order, attribu
   Mesh three = wm::subdivide_midpoint(ico, 3);
   CHECK(three.positions == wmtest::subdivide_midpoint_simple(wmtest::subdivide_midpoint_simple(b)).positions);
   CHECK(three.num_faces() == 20 * 64);
-  CHECK(three.num_vertices() == 642);  // V^0 + E^0·(4^3 − 1)/3 (algorithms.md §1.1)
+  CHECK(three.num_vertices() == 642);  // V^0 + E^0·(4^3 − 1)/3 (docs/algorithms.md §1.1)
   CHECK(wm::subdivide_midpoint(ico, 0).faces == ico.faces);
 
   // Unreferenced vertices are carried; attributes are interpolated like the positions.

@@ -1,4 +1,4 @@
-// The .wmc container (design.md §10, docs/wmc-format.md): exact round trip, determinism, a
+// The .wmc container (docs/design.md §10, docs/wmc-format.md): exact round trip, determinism, a
 // golden stream, and one test per class of corrupt stream.
 #include <doctest/doctest.h>
 

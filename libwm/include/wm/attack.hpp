@@ -2,17 +2,17 @@
 // change the topology are in wm/topology.hpp.
 //
 // Each attack is a free function on a Mesh's positions with an options struct; the faces are
-// never touched, so the result can be written back into the source document (design.md §11).
+// never touched, so the result can be written back into the source document (docs/design.md §11).
 // Every attack is deterministic: the random ones take a seed and draw the numbers of vertex v at
 // fixed indices of a SplitMix64 stream (wm/random.hpp), and every parallel loop writes
 // per-vertex results or uses fixed-block reductions, so the output is bit-identical for any
-// thread count and on every IEEE-754 machine (design.md §12).
+// thread count and on every IEEE-754 machine (docs/design.md §12).
 //
 //   noise       x += A·l·U(−1,1) per coordinate, or A·l·N(0,1) (paper §6.3.1, with
 //               l = l_med, the mean edge length; or the LIRIS benchmark's mean distance to the
 //               centroid, Wang et al., SMI 2010). A is a fraction in both cases.
 //   laplacian   x ← x + λ·(L̄(x) − x), Jacobi (every vertex reads the old positions).
-//   taubin      a λ step then a μ step per iteration (Taubin, SIGGRAPH 1995; algorithms.md §4.1).
+//   taubin      a λ step then a μ step per iteration (Taubin, SIGGRAPH 1995; docs/algorithms.md §4.1).
 //               L̄ is the uniform umbrella mean: an interior vertex averages all its neighbours; a
 //               boundary vertex averages itself and its boundary neighbours (vcglib's policy).
 //   quantize    per axis, the bounding box split into 2^R − 1 equal intervals, coordinates

@@ -1,4 +1,4 @@
-// wm/compare.hpp — distortion between two meshes (cli.md "wm-compare"; docs/compare.md).
+// wm/compare.hpp — distortion between two meshes (docs/cli.md "wm-compare"; docs/compare.md).
 //
 // Two families of figures, so that imperceptibility is measured, not guessed:
 //

@@ -1,6 +1,6 @@
 // wm/detect.hpp — blind correlation detector, Neyman–Pearson threshold, many-key scans.
 //
-// Paper §5 (eqs. 11-19), design.md §9, algorithms.md §6. Over the coefficients of the band whose
+// Paper §5 (eqs. 11-19), docs/design.md §9, docs/algorithms.md §6. Over the coefficients of the band whose
 // application point lies in the pole band (n of them, cell c(i) = cell_of_point(p_i)):
 //     ρ   = (1/n) Σ_i f_i · d_c(i)                  (eq. 11; f_i the feature, see Feature)
 //         = (1/n) Σ_c S_c · d_c,  S_c = Σ_{i in cell c} f_i
@@ -43,7 +43,7 @@ const char* to_string(Feature feature);  // "modulus" / "residual"
 inline constexpr std::size_t kResidualNeighbours = 8;
 
 enum class ThresholdMode {
-  exact,  // σ_ρ from the cell sums S_c (default; design.md §9)
+  exact,  // σ_ρ from the cell sums S_c (default; docs/design.md §9)
   paper,  // σ_ρ from eq. 19, which ignores shared cells and so over-alarms (paper Table 2)
 };
 const char* to_string(ThresholdMode mode);  // "exact" / "paper"
@@ -146,7 +146,7 @@ private:
 // One-off detection of one key on one band.
 DetectResult detect(const Band& band, std::string_view key, const DetectOptions& options = {});
 
-// Many-key scans (paper §6.2 false-alarm experiment; cli.md --keys / --random-keys).
+// Many-key scans (paper §6.2 false-alarm experiment; docs/cli.md --keys / --random-keys).
 struct ScanResult {
   std::size_t keys = 0;            // keys tested
   std::size_t over_threshold = 0;  // keys with ρ > T

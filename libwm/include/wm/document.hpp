@@ -1,6 +1,6 @@
 // wm/document.hpp — reading and writing mesh files so that nothing but positions changes.
 //
-// design.md §11: output keeps the input's format, vertex count and order, face order and every
+// docs/design.md §11: output keeps the input's format, vertex count and order, face order and every
 // other datum. A Document therefore keeps the file's bytes (and, for .gltf, every external
 // resource it references) beside the welded mesh that the algorithms see, plus a format-private
 // layout that says where each source coordinate lives. Writing patches those places only.

@@ -1,7 +1,7 @@
 // wm/embed.hpp — the embedding rule on a band of wavelet coefficients.
 //
-// Paper §4.3.2, eqs. 7 and 10 with max() where the paper misprints min() (algorithms.md §6.2),
-// design.md §8. For each coefficient w_i whose application point p_i lies in the pole band
+// Paper §4.3.2, eqs. 7 and 10 with max() where the paper misprints min() (docs/algorithms.md §6.2),
+// docs/design.md §8. For each coefficient w_i whose application point p_i lies in the pole band
 // (cell_of_point(p_i) != kNoCell):
 //     |w_i*| = max(0, |w_i| + γ·d_c(p_i)),  direction of w_i unchanged;
 // a coefficient with |w_i| == 0 has no direction, so it is displaced along the unit normal n_i of
@@ -11,7 +11,7 @@
 //
 // The band is built by the caller from the hierarchy: for coefficient i, its vector w_i, its
 // application point p_i (the midpoint of its parent edge at level l, normalized coordinates,
-// design.md §5) and n_i, all as flat arrays of 3 doubles per coefficient. The result is
+// docs/design.md §5) and n_i, all as flat arrays of 3 doubles per coefficient. The result is
 // bit-identical for any thread count (each coefficient is independent).
 #pragma once
 

@@ -1,7 +1,7 @@
-// wm/error.hpp — typed errors of libwm (design.md §13).
+// wm/error.hpp — typed errors of libwm (docs/design.md §13).
 //
 // Library code never exits and never prints: it throws one of these. Only a tool's main()
-// turns them into the exit codes of cli.md (InputError → 3, OutputError → 4, UsageError → 2,
+// turns them into the exit codes of docs/cli.md (InputError → 3, OutputError → 4, UsageError → 2,
 // anything else → 5). what() is the one-line message the tool prints after "wm-TOOL: error: ",
 // always of the form "FILE:PLACE: what is wrong" (PLACE may be empty).
 #pragma once

@@ -1,4 +1,4 @@
-// wm/gltf.hpp — what a glTF document can store of a position change (design.md §11).
+// wm/gltf.hpp — what a glTF document can store of a position change (docs/design.md §11).
 //
 // glTF positions are stored as 32-bit floats, as KHR_mesh_quantization integers (byte or short,
 // normalized or not) or as Draco-quantized integers. A mark whose amplitude is not well above
@@ -7,7 +7,7 @@
 // write_document() also adds such a warning to Output::warnings by itself when the step is
 // coarser than a quarter of the largest position change it is asked to write.
 //
-// Steps are in the coordinates stored in the file (node transforms are ignored, design.md §4).
+// Steps are in the coordinates stored in the file (node transforms are ignored, docs/design.md §4).
 #pragma once
 
 #include <cstddef>

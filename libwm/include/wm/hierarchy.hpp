@@ -1,6 +1,6 @@
 // wm/hierarchy.hpp — recovery of the 1-to-4 subdivision hierarchy from connectivity alone.
 //
-// design.md §1 and §3, algorithms.md §1 (docs/hierarchy.md explains the algorithm and the choices).
+// docs/design.md §1 and §3, docs/algorithms.md §1 (docs/hierarchy.md explains the algorithm and the choices).
 // Given a triangle mesh M^J that is the result of J successive 1-to-4 splits (every edge split
 // at a new "odd" vertex, every face into four) of an unknown base mesh M^0, recover the levels
 // M^0 … M^(J-1), and for every odd vertex its two parents, from the faces alone. Positions are
@@ -17,7 +17,7 @@
 //   failed, in which component, and why. J = 0 means "not a 1-to-4 subdivision at all".
 // - Relaxed mode (options.relaxed) is for cropped or damaged meshes: a component keeps every
 //   coefficient whose odd vertex and both parents survive; components or parts that cannot be
-//   labelled with certainty are left out (reported), never guessed (algorithms.md §1.11).
+//   labelled with certainty are left out (reported), never guessed (docs/algorithms.md §1.11).
 // - Non-manifold edges (more than two faces), inconsistently oriented neighbours: level 1 fails
 //   (J = 0) with a reason. Indices out of range, degenerate faces, NaN coordinates: InputError
 //   (from validate_mesh, naming options.name).
@@ -36,7 +36,7 @@ namespace wm {
 
 inline constexpr std::uint32_t kNotInHierarchy = 0xffffffffu;
 
-// W^l: what takes M^l to M^(l+1) (design.md decision 1).
+// W^l: what takes M^l to M^(l+1) (docs/design.md decision 1).
 struct HierarchyLevel {
   // The odd vertices of M^(l+1), ascending input index. This is the order of the coefficients of
   // W^l (wavelet.hpp: 3 doubles per odd vertex).
@@ -59,7 +59,7 @@ struct ComponentReport {
   std::uint32_t faces = 0;          // its faces in M^(l+1)
   std::uint32_t covered_faces = 0;  // faces explained by the kept labeling (all of them if strict)
   // Valid labelings found (1 = unique). Several only for components whose vertices are all
-  // regular (algorithms.md §1.6): at most 4. Candidates are numbered in the geometric order of
+  // regular (docs/algorithms.md §1.6): at most 4. Candidates are numbered in the geometric order of
   // docs/hierarchy.md (0 = the lowest lazy-wavelet energy), independent of the index order.
   std::uint32_t candidates = 0;
   std::uint32_t chosen = 0;         // the candidate used (0 unless HierarchyOptions::choices says)
@@ -90,7 +90,7 @@ struct Hierarchy {
 };
 
 // Overrides the candidate chosen for one ambiguous component at one inversion step, so that a
-// detector can try every candidate (design.md §9, Bonferroni). step counts inversions from the
+// detector can try every candidate (docs/design.md §9, Bonferroni). step counts inversions from the
 // input: step 0 produces W^(J-1), step s produces W^(J-1-s).
 struct HierarchyChoice {
   int step = 0;
@@ -100,7 +100,7 @@ struct HierarchyChoice {
 
 struct HierarchyOptions {
   int max_levels = 64;              // stop after this many levels (J ≤ max_levels); ≥ 0
-  bool relaxed = false;             // cropped / damaged meshes (algorithms.md §1.11)
+  bool relaxed = false;             // cropped / damaged meshes (docs/algorithms.md §1.11)
   // Relaxed: a component's labeling is kept only if it explains at least this fraction of the
   // component's faces at that level.
   double min_coverage = 0.5;
@@ -110,7 +110,7 @@ struct HierarchyOptions {
   double ambiguity_ratio = 0.5;
   // Relaxed: a component's labeling is kept only if it gives at least this many coefficients.
   // A small cropped region is weak evidence (a few regular faces of a base mesh can look like a
-  // split by chance), and design.md §4 does not mark fewer than 64 coefficients anyway.
+  // split by chance), and docs/design.md §4 does not mark fewer than 64 coefficients anyway.
   std::uint32_t min_odd = 64;
   std::vector<HierarchyChoice> choices;  // candidate overrides (UsageError if one does not exist)
   std::string name;                 // file name for messages

@@ -1,7 +1,7 @@
 // wm/keymap.hpp — the watermarking map: key derivation, the sequence D and the cell rule.
 //
 // Implements paper §4.3.1 (the map W_MAP) and eqs. 8-9 (cell of an application point), with the
-// decisions of design.md §5-7. docs/keymap.md is the normative description of "map v1"; the golden
+// decisions of docs/design.md §5-7. docs/keymap.md is the normative description of "map v1"; the golden
 // vectors in tests/test_keymap.cpp pin it. Changing anything below that alters a value d_t or a
 // cell index needs a new map version, because a file marked today must be detected by every later
 // release.
@@ -30,7 +30,7 @@ namespace wm {
 // The version string that prefixes every key before hashing ("map v1"). Part of the format.
 inline constexpr std::string_view kMapContext = "map v1";
 
-// Geometry of the map (paper §4.3.1-4.3.2; design.md §6). Validated by validate(); a map
+// Geometry of the map (paper §4.3.1-4.3.2; docs/design.md §6). Validated by validate(); a map
 // size of 0 or a pole band outside [0°, 90°) throws wm::UsageError.
 struct MapOptions {
   std::uint32_t n_theta = 360;   // Nθ: azimuth samples over [0°, 360°)
@@ -54,7 +54,7 @@ inline constexpr std::uint32_t kNoCell = 0xFFFFFFFFu;
 // or read.
 bool polar_angles(const double p[3], double& theta_deg, double& phi_deg);
 
-// Eq. 9 with the design.md §6 index: θ_i = round(θ·(Nθ/360)) mod Nθ,
+// Eq. 9 with the docs/design.md §6 index: θ_i = round(θ·(Nθ/360)) mod Nθ,
 // φ_i = min(round(φ·((Nφ−1)/180)), Nφ−1), t = φ_i·Nθ + θ_i; round() is half away from zero.
 // No pole-band test. Fig. 6: Nθ = 6, Nφ = 4, (110.2°, 73.5°) → 8 (d_9 in 1-based numbering).
 // Preconditions: options valid. θ and φ are clamped to [0, 360] and [0, 180]; a non-finite

@@ -1,9 +1,9 @@
 // wm/mesh.hpp — the triangle mesh every algorithm of libwm works on.
 //
-// Flat arrays (design.md §12, "Speed and memory"): positions are x0 y0 z0 x1 y1 z1 … in double,
+// Flat arrays (docs/design.md §12, "Speed and memory"): positions are x0 y0 z0 x1 y1 z1 … in double,
 // faces are a0 b0 c0 a1 b1 c1 … as 32-bit vertex indices, counter-clockwise as stored in the
 // source. The mesh is *welded*: one vertex per distinct position of a glTF primitive or STL file
-// (design.md §11), so that the connectivity is visible. Vertices referenced by no face are
+// (docs/design.md §11), so that the connectivity is visible. Vertices referenced by no face are
 // allowed (they are carried along unchanged).
 #pragma once
 

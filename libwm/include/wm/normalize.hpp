@@ -1,4 +1,4 @@
-// wm/normalize.hpp — pose normalization (paper §4.2; design.md §4; algorithms.md §3).
+// wm/normalize.hpp — pose normalization (paper §4.2; docs/design.md §4; docs/algorithms.md §3).
 //
 // For each vertex-connected component of the welded mesh, in the coordinates stored in the file:
 //   area-weighted barycentre   m = (1/A) Σ_T A_T g_T        (paper eq. 5 with its missing 1/A)

@@ -1,5 +1,5 @@
 // wm/random.hpp — seeded random numbers and elementary functions that give the same bits on every
-// machine (design.md §12: "byte-identical output whatever the thread count"; §7: "no std::
+// machine (docs/design.md §12: "byte-identical output whatever the thread count"; §7: "no std::
 // distribution anywhere").
 //
 // Generator: SplitMix64 (Steele, Lea, Flood, "Fast splittable pseudorandom number generators",

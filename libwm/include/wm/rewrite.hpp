@@ -4,7 +4,7 @@
 // describe the new mesh in terms of the document's SOURCE vertices (what the format stores: an
 // OBJ `v`, a PLY/OFF vertex, an STL corner, a glTF POSITION element), so that every per-vertex
 // datum can be rebuilt consistently (issue "attacks that change topology … rebuild the affected
-// data consistently"; design.md §11):
+// data consistently"; docs/design.md §11):
 //
 //   new source vertex i = Σ_k weights[k] · old source vertex sources[k],  k in [offsets[i], offsets[i+1])
 //

@@ -1,6 +1,6 @@
 // wm/subdivide.hpp — polyhedral (midpoint) 1-to-4 subdivision.
 //
-// The split of design.md §2 and paper §4.1 (Fig. 3, the P^(j-1) of eq. 3): one new vertex per
+// The split of docs/design.md §2 and paper §4.1 (Fig. 3, the P^(j-1) of eq. 3): one new vertex per
 // edge at its midpoint, each face (a, b, c) replaced by the four faces
 //   (a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca)
 // (so orientation is kept). Synthesis of zero wavelet coefficients gives exactly this.

@@ -1,6 +1,6 @@
-// wm/threads.hpp — limit the number of worker threads libwm uses (cli.md --threads).
+// wm/threads.hpp — limit the number of worker threads libwm uses (docs/cli.md --threads).
 //
-// Results never depend on the thread count (design.md §12): parallel reductions use fixed
+// Results never depend on the thread count (docs/design.md §12): parallel reductions use fixed
 // blocks. This only trades speed for cores.
 #pragma once
 

@@ -6,7 +6,7 @@
 // are the current welded positions (3 per doc.mesh vertex: doc.mesh.positions, or the result of
 // earlier position attacks of a chain).
 //
-//   crop       algorithms.md §4.3: the plane x_axis = d, d such that the k = round(F·n) welded
+//   crop       docs/algorithms.md §4.3: the plane x_axis = d, d such that the k = round(F·n) welded
 //              vertices with the largest coordinate lie above it (n = all welded vertices; ties
 //              at d stay, so fewer than k may go); the vertices above go, every face that uses one
 //              goes, unreferenced vertices are dropped, the rest keep their order.
@@ -16,7 +16,7 @@
 //              of new face f random_bits(seed, nv + nf + f). glTF faces stay in their primitive.
 //   subdivide  midpoint: wm::subdivide_midpoint (wm/subdivide.hpp) applied `levels` times to the
 //              source mesh; each new vertex is the mean of its edge's endpoints, every attribute
-//              included (design.md §2: the result is semi-regular with the input as its base).
+//              included (docs/design.md §2: the result is semi-regular with the input as its base).
 //              loop: OpenMesh's Subdivider::Uniform::LoopT, one level at a time, on the welded
 //              mesh (attack/loop.cpp); attributes interpolated with the same Loop stencils,
 //              each welded vertex represented by one source copy (a glTF UV seam is closed).

@@ -1,7 +1,7 @@
 // wm/watermark.hpp — the whole method on a stream: analysis, marking and blind detection.
 //
 // Ties together normalize.hpp (paper §4.2), hierarchy.hpp + wavelet.hpp (§4.1), embed.hpp
-// (§4.3, eqs. 7-10) and detect.hpp (§5, eqs. 11-19) with the decisions of design.md §4, §5, §8
+// (§4.3, eqs. 7-10) and detect.hpp (§5, eqs. 11-19) with the decisions of docs/design.md §4, §5, §8
 // and §9 that concern the mesh as a whole:
 // - the unit of normalization and hierarchy is the connected component; every component's
 //   coefficients feed ONE band (cells shared by components sum into the same S_c);
@@ -68,7 +68,7 @@ struct LevelBand {
 };
 LevelBand make_band(const Stream& stream, int level, const MapOptions& map, bool with_normals);
 
-// design.md §8: the coarsest level whose band has ≥ kDefaultLevelCoefficients, else the finest.
+// docs/design.md §8: the coarsest level whose band has ≥ kDefaultLevelCoefficients, else the finest.
 int default_level(const Stream& stream, const MapOptions& map);
 
 // How several marked levels share the strength (docs/embedding.md "Several levels"): γ_l =

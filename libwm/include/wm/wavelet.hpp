@@ -1,6 +1,6 @@
 // wm/wavelet.hpp — the lazy polyhedral wavelet (Lounsbery et al.), the paper's transform.
 //
-// Paper §4.1, eqs. 1-4; design.md decision 2; algorithms.md §2.1-2.2. With the lazy wavelet
+// Paper §4.1, eqs. 1-4; docs/design.md decision 2; docs/algorithms.md §2.1-2.2. With the lazy wavelet
 // (Q = [0; I]) and polyhedral prediction (P = [I; O], O with two ½ per row):
 //   analysis (M^(l+1) -> M^l):  V^l_i = V^(l+1)_i for every vertex of M^l (even vertices do not
 //                               move), w_m = v_m − (v_p + v_q)/2 for each odd vertex m of W^l

@@ -1,4 +1,4 @@
-// wm/wmc.hpp — the .wmc stream that carries a mesh between the wm tools (design.md §10).
+// wm/wmc.hpp — the .wmc stream that carries a mesh between the wm tools (docs/design.md §10).
 //
 // One binary, little-endian, versioned container, written and read front to back without
 // seeking, so that tools chain through pipes. Byte layout: docs/wmc-format.md.

@@ -43,7 +43,7 @@ std::vector<std::uint8_t> boundary_flags(const VertexAdjacency& adj) {
 
 // One synchronous umbrella step: out_v = in_v + factor·(mean − in_v). Interior vertices average
 // all neighbours; boundary vertices average themselves and their boundary neighbours (vcglib's
-// AccumulateLaplacianInfo policy, algorithms.md §4.1). Isolated vertices do not move.
+// AccumulateLaplacianInfo policy, docs/algorithms.md §4.1). Isolated vertices do not move.
 void umbrella_step(const VertexAdjacency& adj, const std::vector<std::uint8_t>& boundary, const std::vector<double>& in,
                    std::vector<double>& out, double factor) {
   detail::parallel_for(adj.num_vertices(), [&](std::size_t v) {

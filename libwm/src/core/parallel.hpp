@@ -1,4 +1,4 @@
-// Private: the only place libwm touches TBB (style.md practice 10).
+// Private: the only place libwm touches TBB (docs/style.md practice 10).
 //
 // parallel_for splits [0, n) into blocks; the work of an index must not depend on which thread
 // runs it. parallel_sum reduces over *fixed* blocks of kBlock indices and adds the block results

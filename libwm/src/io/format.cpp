@@ -1,4 +1,4 @@
-// Format names and detection by content (cli.md: "recognised by content (magic bytes)").
+// Format names and detection by content (docs/cli.md: "recognised by content (magic bytes)").
 #include <algorithm>
 #include <cctype>
 #include <cstring>

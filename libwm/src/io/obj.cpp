@@ -1,4 +1,4 @@
-// Wavefront OBJ reader and writers (design.md §11-13; docs/formats.md "OBJ").
+// Wavefront OBJ reader and writers (docs/design.md §11-13; docs/formats.md "OBJ").
 //
 // Read: `v` lines are the source vertices and, one for one, the mesh vertices (no welding; a
 // vertex no face uses stays). `f` lines give polygons, triangulated as a fan; an index may be

@@ -3,7 +3,7 @@
 // Source vertices are the facet corners (3 per binary facet; an ASCII loop with more corners is
 // a polygon, triangulated as a fan). They are welded by exact position (-0.0 equals 0.0), mesh
 // vertices numbered in order of first appearance, so that a closed STL gives a closed mesh
-// (design.md §11). Write: the source bytes with only the corner coordinates replaced; facet
+// (docs/design.md §11). Write: the source bytes with only the corner coordinates replaced; facet
 // normals, attribute bytes, the header and the solid names stay as in the source.
 #include <algorithm>
 #include <array>

@@ -1,7 +1,7 @@
 // Private: helpers shared by the readers and writers of OBJ, PLY, OFF and STL.
 //
 // Text formats record, per source vertex, the byte span of each coordinate token (TextLayout);
-// writing copies the source bytes and replaces only those tokens (design.md §11). The polygon
+// writing copies the source bytes and replaces only those tokens (docs/design.md §11). The polygon
 // helpers implement the one triangulation rule of every reader: a fan (v0, vi, vi+1).
 #pragma once
 

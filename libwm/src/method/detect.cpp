@@ -1,5 +1,5 @@
-// Correlation detector and Neyman–Pearson threshold, paper §5 (eqs. 11-19), design.md §9,
-// algorithms.md §6. See wm/detect.hpp.
+// Correlation detector and Neyman–Pearson threshold, paper §5 (eqs. 11-19), docs/design.md §9,
+// docs/algorithms.md §6. See wm/detect.hpp.
 #include "wm/detect.hpp"
 
 #include <sodium.h>

@@ -1,4 +1,4 @@
-// Embedding rule, paper eqs. 7 and 10 (with max), design.md §8. See wm/embed.hpp.
+// Embedding rule, paper eqs. 7 and 10 (with max), docs/design.md §8. See wm/embed.hpp.
 #include "wm/embed.hpp"
 
 #include <cmath>
@@ -39,7 +39,7 @@ void validate(const EmbedOptions& o) {
 }
 
 EmbedCounts embed(Band& band, std::string_view key, const EmbedOptions& options) {
-  validate(options);  // before the key is hashed: options first (style.md practice 5)
+  validate(options);  // before the key is hashed: options first (docs/style.md practice 5)
   return embed(band, KeyMap(key), options);
 }
 

@@ -1,6 +1,6 @@
-// Recovery of the 1-to-4 subdivision hierarchy (design.md §3; algorithms.md §1.1-1.12).
+// Recovery of the 1-to-4 subdivision hierarchy (docs/design.md §3; docs/algorithms.md §1.1-1.12).
 //
-// Method A of algorithms.md §1.2: seed-and-crawl over the central faces of the split, with every
+// Method A of docs/algorithms.md §1.2: seed-and-crawl over the central faces of the split, with every
 // validation listed there, per edge-connected component; the relaxed crawl of §1.11 for cropped
 // meshes. Flat arrays only: a per-vertex corner table (counting sort, then a sort of each
 // vertex's few corners by their next vertex) gives the twin of every half-edge in O(F log d).
@@ -164,7 +164,7 @@ struct Hypothesis {
   double mean_energy = 0.0;
 };
 
-// Crawls from a seed that is supposed to be a central face (algorithms.md §1.2 CRAWL, §1.11).
+// Crawls from a seed that is supposed to be a central face (docs/algorithms.md §1.2 CRAWL, §1.11).
 class Crawler {
 public:
   explicit Crawler(bool relaxed) : relaxed_(relaxed) {}
@@ -616,7 +616,7 @@ ComponentResult accepted(ComponentResult cr, Hypothesis h) {
   return cr;
 }
 
-// Strict policy (algorithms.md §1.2): the component must be exactly a 1-to-4 split.
+// Strict policy (docs/algorithms.md §1.2): the component must be exactly a 1-to-4 split.
 ComponentResult invert_component_strict(const ComponentTask& t, Crawler& crawler, ComponentResult cr) {
   if (t.cn % 4 != 0) return failed(std::move(cr), "face count " + str(t.cn) + " is not divisible by 4");
   std::uint32_t ex_face = kNone, ex_corner = 0;
@@ -676,7 +676,7 @@ std::string unexplained_interior_face(const ComponentTask& t, const Hypothesis& 
   return {};
 }
 
-// Relaxed policy (algorithms.md §1.11): the component may be a cropped split; a labeling is kept
+// Relaxed policy (docs/algorithms.md §1.11): the component may be a cropped split; a labeling is kept
 // only when the evidence decides it (anchoring, energy, coverage, size, no interior gap).
 ComponentResult invert_component_relaxed(const ComponentTask& t, Crawler& crawler, ComponentResult cr) {
   std::uint32_t ex_face = kNone, ex_corner = 0;

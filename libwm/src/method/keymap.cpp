@@ -1,4 +1,4 @@
-// Watermarking map v1 (paper §4.3.1, eqs. 8-9; design.md §5-7). See wm/keymap.hpp and
+// Watermarking map v1 (paper §4.3.1, eqs. 8-9; docs/design.md §5-7). See wm/keymap.hpp and
 // docs/keymap.md; tests/test_keymap.cpp pins the values.
 #include "wm/keymap.hpp"
 

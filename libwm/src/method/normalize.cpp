@@ -306,7 +306,7 @@ void area_and_barycentre(PoseWork& pw, const std::string& file) {
   }
 }
 
-// Pass 2: continuous covariance about the barycentre (centred first, algorithms.md §3.1).
+// Pass 2: continuous covariance about the barycentre (centred first, docs/algorithms.md §3.1).
 void covariance(PoseWork& pw) {
   for (std::size_t f = 0; f < pw.mesh.num_faces(); ++f) {
     Acc& c = pw.acc[pw.face_comp(f)];

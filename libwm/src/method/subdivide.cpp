@@ -1,4 +1,4 @@
-// Polyhedral 1-to-4 subdivision (design.md §2; paper §4.1, Fig. 3). See wm/subdivide.hpp.
+// Polyhedral 1-to-4 subdivision (docs/design.md §2; paper §4.1, Fig. 3). See wm/subdivide.hpp.
 #include "wm/subdivide.hpp"
 
 #include <algorithm>

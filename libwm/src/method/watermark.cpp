@@ -78,7 +78,7 @@ LevelBand make_band(const Stream& s, int level, const MapOptions& map, bool with
   const std::vector<double>& P = s.positions;
   const std::size_t n = L.num_odd();
 
-  // Application points and their cells (design.md §5).
+  // Application points and their cells (docs/design.md §5).
   std::vector<double> points(3 * n);
   std::vector<std::uint32_t> cell(n);
   detail::parallel_for(n, [&](std::size_t i) {
@@ -86,7 +86,7 @@ LevelBand make_band(const Stream& s, int level, const MapOptions& map, bool with
     for (int k = 0; k < 3; ++k) points[3 * i + k] = 0.5 * (P[3 * p + k] + P[3 * q + k]);
     cell[i] = cell_of_point(&points[3 * i], map);
   });
-  // Components with too few coefficients in the band are left out (design.md §4).
+  // Components with too few coefficients in the band are left out (docs/design.md §4).
   std::uint32_t ncomp = 0;
   std::vector<std::uint32_t> comp = components_of(s, ncomp);
   std::vector<std::size_t> in_band(ncomp, 0);
@@ -314,7 +314,7 @@ MarkReport mark_stream(Stream& s, std::string_view key, const MarkOptions& optio
   if (options.mrms_percent && !(*options.mrms_percent > 0.0 && std::isfinite(*options.mrms_percent)))
     throw UsageError("mrms: the distortion budget must be a positive percentage");
   if (!s.hierarchy) throw InputError(s.source.name, "", "stream has no coefficients: run wm-analyze first");
-  // γ and the map cells are defined in the normalized frame (design.md §4, §8): a mark made in
+  // γ and the map cells are defined in the normalized frame (docs/design.md §4, §8): a mark made in
   // the file's own coordinates would not be found by a normalizing detector.
   if (!s.pose)
     throw InputError(s.source.name, "", "stream is not normalized: run wm-normalize before wm-analyze, or give wm-embed the mesh file");
@@ -383,7 +383,7 @@ StreamDetector::StreamDetector(const Stream& input, const DetectStreamOptions& o
   } else {
     for (int l = 0; l < depth_; ++l) candidates.push_back(l);
   }
-  // Frames the normalization cannot tell apart (a symmetric shape: design.md §4,
+  // Frames the normalization cannot tell apart (a symmetric shape: docs/design.md §4,
   // docs/normalize.md) are all tried: variant v applies the v-th signed permutation of each
   // unstable component (the identity where a component has fewer). Each (level, variant) is
   // one test of the Bonferroni correction.

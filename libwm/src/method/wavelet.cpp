@@ -1,5 +1,5 @@
-// Lazy polyhedral wavelet analysis and synthesis (paper §4.1, eqs. 1-4; design.md §2;
-// algorithms.md §2.2). See wm/wavelet.hpp.
+// Lazy polyhedral wavelet analysis and synthesis (paper §4.1, eqs. 1-4; docs/design.md §2;
+// docs/algorithms.md §2.2). See wm/wavelet.hpp.
 #include "wm/wavelet.hpp"
 
 #include <string>

@@ -1,4 +1,4 @@
-// KHR_draco_mesh_compression: decoding and re-encoding with the Draco library (design.md §11).
+// KHR_draco_mesh_compression: decoding and re-encoding with the Draco library (docs/design.md §11).
 //
 // Re-encoding keeps every attribute with its unique id (the extension's "attributes" map refers
 // to them), the input's encoding method (sequential or Edgebreaker, and the Edgebreaker variant

@@ -1,12 +1,12 @@
 // glTF 2.0 reader and writer (.gltf with external or data-URI buffers, .glb), with
-// KHR_mesh_quantization and KHR_draco_mesh_compression (design.md §4, §10, §11; docs/gltf.md).
+// KHR_mesh_quantization and KHR_draco_mesh_compression (docs/design.md §4, §10, §11; docs/gltf.md).
 //
 // Read: every triangle primitive (mode 4, or strips and fans turned into triangles) of every
 // mesh. Source vertices are the elements of each distinct POSITION accessor used by such a
 // primitive, accessors in index order (Draco: the decoded points). Vertices split at UV or normal
 // seams are welded by exact position, per accessor, so that the topology is visible, but a vertex
 // whose ring the index buffer closes stays whole (io/weld.hpp: quantized copies). Node
-// transforms are ignored: the mesh is in the coordinates stored in the accessors (design.md §4).
+// transforms are ignored: the mesh is in the coordinates stored in the accessors (docs/design.md §4).
 // A triangle that repeats a vertex after welding is left out of the mesh (it stays in the file)
 // with a warning. Points and lines are passed through untouched.
 //

@@ -2,7 +2,7 @@
 //
 // The document is kept as its JSON text (nlohmann::ordered_json, so that member order and unknown
 // members survive) plus the bytes of every buffer; writing patches the position bytes of the
-// buffers and nothing else (design.md §11; docs/gltf.md). Nothing here includes Draco headers:
+// buffers and nothing else (docs/design.md §11; docs/gltf.md). Nothing here includes Draco headers:
 // the Draco side exchanges plain arrays with the rest (DracoData).
 #pragma once
 

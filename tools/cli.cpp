@@ -40,6 +40,9 @@ void add_common(CLI::App& app, Common& c, const ToolInfo& info) {
     app.add_flag("--in-place", c.in_place, "Allow an output to replace an input (alone: each input is replaced, "
                                            "atomically, in its own format)");
   }
+  app.add_option("--resource-root", c.resource_root, "A glTF's buffers and images may be read from this folder "
+                 "(and below) only; default: the glTF's own folder")
+      ->check(CLI::ExistingDirectory);
   app.add_flag("--json", c.json, "Machine-readable results on stdout: one JSON object per input, one line each "
                                  "(a last {\"summary\":…} line after several inputs)");
   app.add_flag("-v,--verbose", c.verbose, "More messages on stderr");
@@ -120,6 +123,7 @@ int run(const ToolInfo& info, CLI::App& app, int argc, char** argv, const Common
   }
   detail::RunState& st = detail::state();
   st.quiet = common.quiet;
+  st.resource_root = common.resource_root;
   st.verbose = common.verbose;
   st.in_place = common.in_place;
   return guarded([&] {
@@ -178,14 +182,19 @@ wm::WriteOptions write_options(const std::string& path, wm::Format format) {
 
 std::vector<std::uint8_t> read_input(const std::string& path) { return wm::read_file_bytes(path); }
 
+wm::ReadOptions read_options(const std::string& path) {
+  wm::ReadOptions ro;
+  if (path != "-") ro.base_dir = dir_of(path);
+  ro.resource_root = detail::state().resource_root;
+  return ro;
+}
+
 wm::Document read_mesh_document(const std::string& path, const std::string& why) {
   const std::string name = display_name(path);
   auto bytes = read_input(path);
   if (!bytes.empty() && wm::detect_format(bytes.data(), bytes.size()) == wm::Format::wmc)
     throw wm::InputError(name, "", "a .wmc stream is not a mesh file: " + why);
-  wm::ReadOptions ro;
-  if (path != "-") ro.base_dir = dir_of(path);
-  return wm::read_document(std::move(bytes), name, ro);
+  return wm::read_document(std::move(bytes), name, read_options(path));
 }
 
 wm::Stream read_stream(const std::string& path, bool* was_stream) {
@@ -194,10 +203,8 @@ wm::Stream read_stream(const std::string& path, bool* was_stream) {
   bool stream = !bytes.empty() && wm::detect_format(bytes.data(), bytes.size()) == wm::Format::wmc;
   if (was_stream) *was_stream = stream;
   if (stream) return wm::read_wmc(bytes, name);
-  wm::ReadOptions ro;
-  if (path != "-") ro.base_dir = dir_of(path);
   wm::Stream s;
-  s.source = wm::read_document(std::move(bytes), name, ro);
+  s.source = wm::read_document(std::move(bytes), name, read_options(path));
   s.positions = s.source.mesh.positions;
   return s;
 }

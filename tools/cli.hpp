@@ -60,6 +60,7 @@ struct Common {
   std::string format;                // --format
   std::string out_dir;               // --out-dir
   bool json = false, verbose = false, quiet = false, in_place = false;
+  std::string resource_root;         // --resource-root; empty = the folder of each glTF
   int threads = 0;
 };
 
@@ -169,6 +170,10 @@ void write_output(const std::string& path, const std::vector<std::uint8_t>& byte
 
 // Writes text on stdout and flushes it; OutputError("<stdout>") when that fails.
 void print_stdout(const std::string& text);
+
+// The read options of an input: its folder for a .gltf's relative URIs, and --resource-root (or
+// that folder) as the only place its external files may be read from.
+wm::ReadOptions read_options(const std::string& path);
 
 // Reads a whole input ("-" = stdin).
 std::vector<std::uint8_t> read_input(const std::string& path);

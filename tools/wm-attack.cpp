@@ -298,8 +298,7 @@ wmcli::Result attack_one(const wmcli::Session& session, const wmcli::Input& in, 
   wm::Document doc = wmcli::read_mesh_document(
       in.path, "wm-attack reads OBJ, PLY, OFF, STL or glTF (write the mesh with wm-synthesize first)");
   for (const auto& w : doc.warnings) wmcli::warn(in.name + ": " + w);
-  wm::ReadOptions ro;
-  if (in.path != "-") ro.base_dir = wmcli::dir_of(in.path);
+  const wm::ReadOptions ro = wmcli::read_options(in.path);
   // 2. Attack.
   wm::Mesh mesh = doc.mesh;
   std::vector<wm::AttackReport> reports = apply_steps(steps, doc, mesh, in.name, ro);

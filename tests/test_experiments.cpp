@@ -152,7 +152,9 @@ TEST_CASE("experiments QUICK: fig8, uniform noise weakens the mark, weak noise l
   CHECK(strong.at("detected") == "false");
   CHECK(num(weak, "z") > num(strong, "z") + 10);
   auto s = read_csv(dir + "/fig8_strongest.csv");
-  CHECK(find(s, {{"mesh", "blob"}, {"level", "5"}}).at("strongest_lmed_over_delta") == "30");
+  // The residual feature (the default detector) reads blob l5 through noise of l_med/10; the
+  // paper's modulus feature lost it beyond l_med/30 (docs/detection.md).
+  CHECK(find(s, {{"mesh", "blob"}, {"level", "5"}}).at("strongest_lmed_over_delta") == "10");
 }
 
 TEST_CASE("experiments QUICK: fig10, Taubin smoothing lowers z step by step") {

@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <cstring>
 #include <map>
@@ -567,16 +568,26 @@ TEST_CASE("moved positions: re-read, seam copies together, min/max updated, vali
   for (const auto& [out, in] : input_of) check_no_new_errors(v[in], v[out], out);
 }
 
+// A position clamped to the range of its quantized type is announced by a warning.
+bool has_clamp_warning(const wm::Output& o) {
+  for (const std::string& w : o.warnings)
+    if (w.find("were clamped to it") != std::string::npos) return true;
+  return false;
+}
+
 TEST_CASE("KHR_mesh_quantization: requantize, range check, storage step and warning") {
   const std::string in = data_path("gltf-transform-tests/DenseSphere.glb");
   wm::Document d = read(in);
   CHECK(wm::position_storage_step(d) == doctest::Approx(1.0 / 32767));
   REQUIRE(wm::position_storage(d).size() == 1);
   CHECK(wm::position_storage(d)[0].kind == "normalized short");
-  // A coordinate of 1.0 scaled by 1.001 does not fit a normalized short.
+  // A coordinate of 1.0 scaled by 1.001 does not fit a normalized short: clamped to it, with a
+  // warning (the grid spans the whole range; a mark moves the outermost vertices outward).
   std::vector<double> big = d.mesh.positions;
   for (double& x : big) x *= 1.001;
-  CHECK_THROWS_AS(wm::write_document(d, big, {}), wm::OutputError);
+  const wm::Output clamped = wm::write_document(d, big, {});
+  CHECK(has_clamp_warning(clamped));
+  for (double x : read_bytes_doc(clamped.bytes).mesh.positions) CHECK(std::fabs(x) <= 1.0);
   // A change far below the step is announced.
   std::vector<double> tiny = d.mesh.positions;
   tiny[0] += 1e-6;
@@ -642,13 +653,20 @@ TEST_CASE("quantized positions without Draco: byte and short, normalized or not"
     const Json out = Json::parse(o.bytes.begin(), o.bytes.end());
     CHECK(out["accessors"][0]["max"][2].get<std::int64_t>() == (variant == 0 ? 8192 : 9));
     CHECK(out["accessors"][0]["max"][2].is_number_integer());
-    p[8] = variant == 0 ? 1.01 : 256.0;  // out of range
-    CHECK_THROWS_AS(wm::write_document(d, p, {}), wm::OutputError);
+    p[8] = variant == 0 ? 1.01 : 256.0;  // out of range: clamped to it, with a warning
+    {
+      const wm::Output oc = wm::write_document(d, p, {});
+      CHECK(has_clamp_warning(oc));
+      CHECK(read_bytes_doc(oc.bytes).mesh.positions[8] == (variant == 0 ? 1.0 : 255.0));
+    }
     p[8] = variant == 0 ? -1.0 : -0.6;  // -1 fits a normalized short; -0.6 rounds to -1, not a ubyte
-    if (variant == 0)
-      CHECK_NOTHROW(wm::write_document(d, p, {}));
-    else
-      CHECK_THROWS_AS(wm::write_document(d, p, {}), wm::OutputError);
+    {
+      const wm::Output oc = wm::write_document(d, p, {});
+      CHECK(has_clamp_warning(oc) == (variant == 1));
+      CHECK(read_bytes_doc(oc.bytes).mesh.positions[8] == (variant == 0 ? -1.0 : 0.0));
+    }
+    p[8] = std::numeric_limits<double>::quiet_NaN();  // not finite: refused
+    CHECK_THROWS_AS(wm::write_document(d, p, {}), wm::OutputError);
   }
 }
 

@@ -554,8 +554,10 @@ TEST_CASE("wm-embed reports the z of the mark it made, and warns when the margin
   auto det = run(tool("wm-detect") + " --json --key k " + q(dir + "/strong.obj"));
   auto jd = nlohmann::json::parse(det.out);
   // The embedder reads its own band before synthesis; the detector re-normalizes the written
-  // file: the two z agree to within the drift of the pose.
-  CHECK(js["z"].get<double>() == doctest::Approx(jd["z"].get<double>()).epsilon(0.05));
+  // file: the two z agree to within the drift of the pose, which the residual feature (each
+  // coefficient's neighbours are chosen by distance in the normalized frame) feels more than
+  // the modulus: 10 % (98.3 against 90.8 on the blob at the default MRMS budget).
+  CHECK(js["z"].get<double>() == doctest::Approx(jd["z"].get<double>()).epsilon(0.1));
   // z_needed is the default detector's threshold in z: its tests are the levels × frames.
   CHECK(js["z_needed"].get<double>() == doctest::Approx(wm::z_threshold(wm::bonferroni(1e-8, jd["tests"].get<std::size_t>()))));
   // A fortieth of the default strength leaves z ≈ 3.9, under the threshold: the warning says so

@@ -439,7 +439,10 @@ void read_gltf(Document& doc, const ReadOptions& options) {
 namespace {
 
 // Raw component value of position coordinate p in an accessor of type t; false if out of range.
-bool encode_component(double p, int t, bool normalized, double& raw) {
+// The raw value of coordinate p in component type t: false if p is not finite (or t unknown).
+// A value beyond the type's range is clamped to it and counted in `clamped`: an integer grid that
+// spans the whole range (quantized copies do) cannot hold a vertex that the mark moves outward.
+bool encode_component(double p, int t, bool normalized, double& raw, std::size_t& clamped) {
   if (t == gltf::kFloat) {
     const float f = static_cast<float>(p);
     raw = f;
@@ -458,8 +461,13 @@ bool encode_component(double p, int t, bool normalized, double& raw) {
   } else {
     scale = 1.0;
   }
+  if (!std::isfinite(p)) return false;
   raw = std::round(p * scale);
-  return std::isfinite(p) && raw >= lo && raw <= hi;
+  if (raw < lo || raw > hi) {
+    raw = std::clamp(raw, lo, hi);
+    ++clamped;
+  }
+  return true;
 }
 
 void store_component(std::uint8_t* dst, int t, double raw) {
@@ -595,17 +603,24 @@ std::string unique_uri(const std::string& wanted, const std::set<std::string>& t
   }
 }
 
-// The new positions of one accessor as raw component values (count × 3), range checked.
-std::vector<double> raw_positions(const Document& doc, const PositionSource& s, const std::vector<double>& positions) {
+// The new positions of one accessor as raw component values (count × 3); coordinates beyond the
+// range of an integer type are clamped to it, with a warning.
+std::vector<double> raw_positions(const Document& doc, const PositionSource& s, const std::vector<double>& positions,
+                                  std::vector<std::string>& warnings) {
   std::vector<double> raw(3 * s.count);
+  std::size_t clamped = 0;
   for (std::size_t e = 0; e < s.count; ++e)
     for (std::size_t k = 0; k < 3; ++k) {
       const double p = positions[3 * std::size_t(doc.welded_of_source[s.first + e]) + k];
-      if (!encode_component(p, s.component_type, s.normalized, raw[3 * e + k]))
+      if (!encode_component(p, s.component_type, s.normalized, raw[3 * e + k], clamped))
         throw OutputError(doc.name, gltf::place_of("accessor", s.accessor),
                           "the new position of element " + std::to_string(e) + " cannot be stored as " +
-                              s.storage.kind + " (out of range or not finite)");
+                              s.storage.kind + " (not finite)");
     }
+  if (clamped)
+    warnings.push_back(doc.name + ":" + gltf::place_of("accessor", s.accessor) + ": " + std::to_string(clamped) +
+                       " coordinates beyond the range of " + s.storage.kind +
+                       " were clamped to it (the quantization grid spans the whole range)");
   return raw;
 }
 
@@ -902,8 +917,9 @@ Output write_gltf(const Document& doc, const std::vector<double>& positions, con
   const std::vector<std::vector<std::uint8_t>> decoded_before = meshopt_snapshot(a);
   // 2. The new positions where the old ones were: Draco payloads, plain and sparse accessors.
   Replaced replaced;
+  std::vector<std::string> clamp_warnings;
   for (const PositionSource& s : layout->sources) {
-    const std::vector<double> raw = raw_positions(doc, s, positions);
+    const std::vector<double> raw = raw_positions(doc, s, positions, clamp_warnings);
     if (s.draco_view >= 0)
       patch_draco(a, s, raw, replaced);
     else
@@ -914,6 +930,7 @@ Output write_gltf(const Document& doc, const std::vector<double>& positions, con
   for (const auto& [b, ranges] : replaced) rebuild_buffer(a, a.json, b, ranges);
   // 4. A warning if the storage is coarser than the change.
   Output out;
+  out.warnings = std::move(clamp_warnings);
   warn_if_coarse(doc, *layout, positions, out);
   // 5. The container of the target format.
   if (!a.json.contains("buffers")) a.json["buffers"] = Json::array();  // removed again if it stays empty

@@ -16,35 +16,16 @@ import struct
 import subprocess
 import sys
 
-BUILD = sys.argv[1] if len(sys.argv) > 1 else "build"
-OUT = "fuzz/corpus"
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scripts"))
+from make_sample import icosahedron as integer_icosahedron, split  # noqa: E402  (the blob's own construction)
 
 
 def icosahedron():
-    t = (1 + math.sqrt(5)) / 2
-    v = [(-1, t, 0), (1, t, 0), (-1, -t, 0), (1, -t, 0), (0, -1, t), (0, 1, t),
-         (0, -1, -t), (0, 1, -t), (t, 0, -1), (t, 0, 1), (-t, 0, -1), (-t, 0, 1)]
-    f = [(0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11), (1, 5, 9), (5, 11, 4),
-         (11, 10, 2), (10, 7, 6), (7, 1, 8), (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8),
-         (3, 8, 9), (4, 9, 5), (2, 4, 11), (6, 2, 10), (8, 6, 7), (9, 8, 1)]
+    v, f = integer_icosahedron()
     return [list(map(float, p)) for p in v], f
 
-
-def split(v, f):
-    mid = {}
-
-    def m(a, b):
-        k = (min(a, b), max(a, b))
-        if k not in mid:
-            mid[k] = len(v)
-            v.append([(v[a][i] + v[b][i]) / 2 for i in range(3)])
-        return mid[k]
-
-    out = []
-    for a, b, c in f:
-        ab, bc, ca = m(a, b), m(b, c), m(c, a)
-        out += [(a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca)]
-    return v, out
+BUILD = sys.argv[1] if len(sys.argv) > 1 else "build"
+OUT = "fuzz/corpus"
 
 
 def lumpy(v):
@@ -196,4 +177,5 @@ def main():
                 put("wmc", n + "_marked.wmc", tool("wm-embed", "-q", "--key", "seed", "--level", "1", stdin=analysed))
 
 
-main()
+if __name__ == "__main__":
+    main()

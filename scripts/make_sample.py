@@ -65,4 +65,5 @@ def main():
         print("f %d %d %d" % (a + 1, b + 1, c + 1))
 
 
-main()
+if __name__ == "__main__":
+    main()

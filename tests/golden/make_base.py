@@ -8,42 +8,13 @@ lower resolution. Deterministic; the outputs are committed, this script document
 Usage: python3 tests/golden/make_base.py DIR   (writes DIR/base.obj and DIR/base.ply)
 """
 import math
+import os
 import struct
 import sys
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "scripts"))
+from make_sample import coarse_shape, icosahedron, split  # noqa: E402  (the blob's own construction)
 
-def icosahedron():
-    t = (1 + math.sqrt(5)) / 2
-    v = [(-1, t, 0), (1, t, 0), (-1, -t, 0), (1, -t, 0), (0, -1, t), (0, 1, t),
-         (0, -1, -t), (0, 1, -t), (t, 0, -1), (t, 0, 1), (-t, 0, -1), (-t, 0, 1)]
-    f = [(0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11), (1, 5, 9), (5, 11, 4),
-         (11, 10, 2), (10, 7, 6), (7, 1, 8), (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8),
-         (3, 8, 9), (4, 9, 5), (2, 4, 11), (6, 2, 10), (8, 6, 7), (9, 8, 1)]
-    return [list(p) for p in v], f
-
-
-def split(v, f):
-    mid = {}
-
-    def m(a, b):
-        k = (min(a, b), max(a, b))
-        if k not in mid:
-            mid[k] = len(v)
-            v.append([(v[a][i] + v[b][i]) / 2 for i in range(3)])
-        return mid[k]
-
-    out = []
-    for a, b, c in f:
-        ab, bc, ca = m(a, b), m(b, c), m(c, a)
-        out += [(a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca)]
-    return v, out
-
-
-def coarse_shape(p):
-    r = math.sqrt(sum(x * x for x in p))
-    x, y, z = (c / r for c in p)
-    s = 1 + 0.3 * x + 0.35 * x ** 3 + 0.25 * y ** 3 + 0.2 * z ** 3 + 0.1 * x * y + 0.15 * y * z
-    return [1.6 * s * x, 1.1 * s * y, 0.8 * s * z]
 
 
 def bumps(p):

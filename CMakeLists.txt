@@ -216,7 +216,7 @@ if(WM_BUILD_TESTS)
   add_test(NAME "structure: no function over 120 lines"
            COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/function_lengths.py --max 120
                    # still to be split (issue 15): every other function is within the limit
-                   --except io/gltf/rewrite.cpp:rewrite_gltf --except io/ply.cpp:read_binary
+                   --except io/ply.cpp:read_binary
                    --except io/wmc.cpp:read_wmc
                    ${CMAKE_CURRENT_SOURCE_DIR}/libwm ${CMAKE_CURRENT_SOURCE_DIR}/tools ${CMAKE_CURRENT_SOURCE_DIR}/bench)
   wm_add_test(test_reference)

@@ -150,6 +150,9 @@ wmcli::Result embed_one(const wmcli::Session& session, const wmcli::Input& in, c
   const wmcli::Destination dest = session.destination(in, own, own);
   std::vector<std::string> warnings = s.source.warnings;
   for (const auto& w : s.source.warnings) wmcli::warn(in.name + ": " + w);
+  // A stream analysed without a pose cannot be marked: the library refuses it, the tool names the fix.
+  if (was_stream && s.hierarchy && !s.pose)
+    throw wm::InputError(in.name, "", "stream is not normalized: run wm-normalize before wm-analyze, or give wm-embed the mesh file");
   // 2. The input geometry in the file's own frame, for the MRMS of the JSON line.
   std::vector<double> before;
   if (json && s.source.mesh.num_faces() <= kMrmsMaxFaces) before = wm::positions_in_source_pose(s);

@@ -79,37 +79,37 @@ void umbrella_step(const VertexAdjacency& adj, const std::vector<std::uint8_t>& 
 
 void validate_iterations(int iterations, const char* attack) {
   require(iterations >= 0 && iterations <= kMaxIterations,
-          std::string(attack) + ": --iterations must be in [0, " + std::to_string(kMaxIterations) + "]");
+          std::string(attack) + ": iterations must be in [0, " + std::to_string(kMaxIterations) + "]");
 }
 
 struct Validate {
   void operator()(const NoiseOptions& o) const {
-    require(finite(o.amplitude) && o.amplitude >= 0, "noise: --amplitude must be a finite number ≥ 0");
+    require(finite(o.amplitude) && o.amplitude >= 0, "noise: amplitude must be a finite number ≥ 0");
   }
   void operator()(const TaubinOptions& o) const {
-    require(finite(o.lambda) && finite(o.mu), "taubin: --lambda and --mu must be finite");
+    require(finite(o.lambda) && finite(o.mu), "taubin: lambda and mu must be finite");
     validate_iterations(o.iterations, "taubin");
   }
   void operator()(const LaplacianOptions& o) const {
-    require(finite(o.lambda), "laplacian: --lambda must be finite");
+    require(finite(o.lambda), "laplacian: lambda must be finite");
     validate_iterations(o.iterations, "laplacian");
   }
   void operator()(const QuantizeOptions& o) const {
-    require(o.bits >= 1 && o.bits <= 32, "quantize: --bits must be in [1, 32]");
+    require(o.bits >= 1 && o.bits <= 32, "quantize: bits must be in [1, 32]");
   }
   void operator()(const RotateOptions& o) const {
     require(finite(o.x_degrees) && finite(o.y_degrees) && finite(o.z_degrees), "rotate: angles must be finite");
   }
   void operator()(const ScaleOptions& o) const {
-    require(finite(o.factor) && o.factor != 0, "scale: --factor must be finite and non-zero");
+    require(finite(o.factor) && o.factor != 0, "scale: factor must be finite and non-zero");
   }
   void operator()(const TranslateOptions& o) const {
-    require(finite(o.by[0]) && finite(o.by[1]) && finite(o.by[2]), "translate: --by must be three finite numbers");
+    require(finite(o.by[0]) && finite(o.by[1]) && finite(o.by[2]), "translate: by must be three finite numbers");
   }
   void operator()(const SimilarityOptions& o) const {
     require(finite(o.min_scale) && finite(o.max_scale) && o.min_scale > 0 && o.min_scale <= o.max_scale,
-            "similarity: need 0 < --min-scale ≤ --max-scale");
-    require(finite(o.translation) && o.translation >= 0, "similarity: --translation must be finite and ≥ 0");
+            "similarity: need 0 < min_scale ≤ max_scale");
+    require(finite(o.translation) && o.translation >= 0, "similarity: translation must be finite and ≥ 0");
   }
 };
 

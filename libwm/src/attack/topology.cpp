@@ -138,14 +138,14 @@ const char* attack_name(const TopologyAttack& attack) {
 
 void validate_attack(const TopologyAttack& attack) {
   if (const auto* c = std::get_if<CropOptions>(&attack)) {
-    if (!(c->fraction >= 0 && c->fraction < 1)) throw UsageError("crop: --fraction must be in [0, 1)");
-    if (c->axis < 0 || c->axis > 2) throw UsageError("crop: --axis must be x, y or z");
+    if (!(c->fraction >= 0 && c->fraction < 1)) throw UsageError("crop: fraction must be in [0, 1)");
+    if (c->axis < 0 || c->axis > 2) throw UsageError("crop: axis must be x, y or z");
   } else if (const auto* s = std::get_if<SubdivideOptions>(&attack)) {
-    if (s->levels < 0 || s->levels > 8) throw UsageError("subdivide: --levels must be in [0, 8]");
+    if (s->levels < 0 || s->levels > 8) throw UsageError("subdivide: levels must be in [0, 8]");
   } else if (const auto* q = std::get_if<SimplifyOptions>(&attack)) {
-    if (!(q->ratio > 0 && q->ratio <= 1)) throw UsageError("simplify: --ratio must be in (0, 1]");
+    if (!(q->ratio > 0 && q->ratio <= 1)) throw UsageError("simplify: ratio must be in (0, 1]");
   } else if (const auto* d = std::get_if<DracoOptions>(&attack)) {
-    if (d->position_bits < 1 || d->position_bits > 30) throw UsageError("draco: --position-bits must be in [1, 30]");
+    if (d->position_bits < 1 || d->position_bits > 30) throw UsageError("draco: position_bits must be in [1, 30]");
   }
 }
 

@@ -58,21 +58,21 @@ void analyze_stream(Stream& s, const AnalyzeOptions& options) {
 }
 
 std::vector<double> synthesize_positions(const Stream& s) {
-  if (!s.hierarchy) throw InputError(s.source.name, "", "stream has no coefficients: run wm-analyze first");
+  if (!s.hierarchy) throw InputError(s.source.name, "", "stream has no coefficients (analyze its hierarchy first)");
   return synthesized_lazy(*s.hierarchy, s.wavelets, s.positions);
 }
 
 int resolve_level(int level, int depth, const std::string& file) {
   int l = level < 0 ? depth + level : level;
   if (depth <= 0 || l < 0 || l >= depth)
-    throw UsageError((file.empty() ? "" : file + ": ") + "--level " + std::to_string(level) +
+    throw UsageError((file.empty() ? "" : file + ": ") + "level " + std::to_string(level) +
                      " is out of range: the mesh has levels 0 to " +
                      std::to_string(depth - 1) + " (or -1 to -" + std::to_string(depth) + ")");
   return l;
 }
 
 LevelBand make_band(const Stream& s, int level, const MapOptions& map, bool with_normals) {
-  if (!s.hierarchy) throw InputError(s.source.name, "", "stream has no coefficients: run wm-analyze first");
+  if (!s.hierarchy) throw InputError(s.source.name, "", "stream has no coefficients (analyze its hierarchy first)");
   const HierarchyLevel& L = s.hierarchy->levels.at(std::size_t(level));
   const std::vector<double>& W = s.wavelets.levels.at(std::size_t(level));
   const std::vector<double>& P = s.positions;
@@ -152,7 +152,7 @@ LevelBand make_band(const Stream& s, int level, const MapOptions& map, bool with
 }
 
 int default_level(const Stream& s, const MapOptions& map) {
-  if (!s.hierarchy) throw InputError(s.source.name, "", "stream has no coefficients: run wm-analyze first");
+  if (!s.hierarchy) throw InputError(s.source.name, "", "stream has no coefficients (analyze its hierarchy first)");
   const int J = s.hierarchy->depth();
   for (int l = 0; l < J; ++l) {
     LevelBand b = make_band(s, l, map, false);
@@ -211,7 +211,7 @@ std::vector<int> levels_to_mark(const Stream& s, const MarkOptions& options) {
   for (int l : options.levels) out.push_back(resolve_level(l, s.hierarchy->depth(), s.source.name));
   std::sort(out.begin(), out.end());
   if (std::adjacent_find(out.begin(), out.end()) != out.end())
-    throw UsageError((s.source.name.empty() ? "" : s.source.name + ": ") + "--levels names a level twice");
+    throw UsageError((s.source.name.empty() ? "" : s.source.name + ": ") + "the list of levels names a level twice");
   return out;
 }
 
@@ -313,11 +313,11 @@ MarkReport mark_stream(Stream& s, std::string_view key, const MarkOptions& optio
   validate(options.embed);
   if (options.mrms_percent && !(*options.mrms_percent > 0.0 && std::isfinite(*options.mrms_percent)))
     throw UsageError("mrms: the distortion budget must be a positive percentage");
-  if (!s.hierarchy) throw InputError(s.source.name, "", "stream has no coefficients: run wm-analyze first");
+  if (!s.hierarchy) throw InputError(s.source.name, "", "stream has no coefficients (analyze its hierarchy first)");
   // γ and the map cells are defined in the normalized frame (docs/design.md §4, §8): a mark made in
   // the file's own coordinates would not be found by a normalizing detector.
   if (!s.pose)
-    throw InputError(s.source.name, "", "stream is not normalized: run wm-normalize before wm-analyze, or give wm-embed the mesh file");
+    throw InputError(s.source.name, "", "stream is not normalized (normalize the mesh before analyzing its hierarchy)");
   const std::vector<int> levels = levels_to_mark(s, options);
   if (!options.mrms_percent) return mark_levels(s, key, options, levels, options.embed.gamma);
 

@@ -237,6 +237,408 @@ double quantize_normalized(double v, int t) {
   }
 }
 
+// ---- the steps of rewrite_gltf --------------------------------------------------------------
+
+// The new data while the rewrite builds them: bufferViews and accessors appended to the JSON,
+// their bytes to `extra` (the GLB binary chunk grown, or the bytes of one new buffer).
+struct Out {
+  Json& json;
+  bool into_bin = false;         // the new data go into the GLB binary chunk (buffer 0)
+  std::size_t buffer_index = 0;  // the buffer the new bufferViews point into
+  std::vector<std::uint8_t> extra;
+
+  std::size_t add_view(const std::vector<std::uint8_t>& bytes, int target) {
+    extra.resize((extra.size() + 3) & ~std::size_t(3), 0);
+    Json bv = Json::object();
+    bv["buffer"] = buffer_index;
+    bv["byteOffset"] = extra.size();
+    bv["byteLength"] = bytes.size();
+    bv["target"] = target;
+    extra.insert(extra.end(), bytes.begin(), bytes.end());
+    json["bufferViews"].push_back(bv);
+    return json["bufferViews"].size() - 1;
+  }
+  std::size_t add_accessor(Json acc) {
+    json["accessors"].push_back(std::move(acc));
+    return json["accessors"].size() - 1;
+  }
+};
+
+Out start_output(Asset& a) {
+  Out out{a.json, false, 0, {}};
+  if (!a.json.contains("bufferViews")) a.json["bufferViews"] = Json::array();
+  if (!a.json.contains("accessors")) a.json["accessors"] = Json::array();
+  out.into_bin = a.glb && !a.buffers.empty() && a.buffers[0].kind == gltf::BufferKind::glb_bin;
+  if (out.into_bin) out.extra = a.buffers[0].bytes;
+  out.buffer_index = out.into_bin ? 0 : a.buffers.size();
+  return out;
+}
+
+// The new faces of each primitive (indices into r's faces), in the new order.
+std::vector<std::vector<std::uint32_t>> faces_by_primitive(const Scan& sc, const Rewrite& r) {
+  std::vector<std::vector<std::uint32_t>> faces_of(sc.prims.size());
+  for (std::size_t f = 0; f < r.num_faces(); ++f) faces_of[sc.prim_of_face[r.face_origin[f]]].push_back(std::uint32_t(f));
+  return faces_of;
+}
+
+// Primitives with the same POSITION accessor, attributes, targets and Draco data share their
+// new accessors (so that the welded mesh stays connected across them, as the reader welds).
+std::vector<std::vector<std::size_t>> group_primitives(const Json& json, const Scan& sc) {
+  std::vector<std::vector<std::size_t>> groups;
+  std::map<std::string, std::size_t> group_of;
+  for (std::size_t pi = 0; pi < sc.prims.size(); ++pi) {
+    const Json& prim = json["meshes"][sc.prims[pi].mesh]["primitives"][sc.prims[pi].prim];
+    std::string key = prim["attributes"].dump();
+    if (prim.contains("targets")) key += "|" + prim["targets"].dump();
+    if (const Json* d = draco_of(prim)) key += "|" + d->dump();
+    auto [it, fresh] = group_of.try_emplace(key, groups.size());
+    if (fresh) groups.emplace_back();
+    groups[it->second].push_back(pi);
+  }
+  return groups;
+}
+
+// One group of primitives being rebuilt: its first primitive (whose attributes all share), the
+// new vertices its faces use (in order of the new vertex index) and their local indices.
+struct Group {
+  const Asset& a;
+  const Scan& sc;
+  const Rewrite& r;
+  const Prim& p;
+  std::string file, place;
+  Json prim0;                         // a copy of the first primitive, as it was
+  bool draco = false;
+  std::vector<std::uint32_t> verts;
+  std::vector<double> weight_sum;     // per old vertex, over every WEIGHTS_n set
+
+  // The old vertex (relative to p.first) with the largest weight in new vertex v.
+  std::size_t dominant(std::uint32_t v) const {
+    std::size_t best = r.offsets[v];
+    for (std::size_t k = best + 1; k < r.offsets[v + 1]; ++k)
+      if (r.weights[k] > r.weights[best]) best = k;
+    return std::size_t(r.sources[best]) - p.first;
+  }
+};
+
+// The group's vertices: those its faces use, sorted; local[v] set to each one's new index.
+// Primitives of the group left without faces are added to `emptied`.
+std::vector<std::uint32_t> group_vertices(const std::vector<std::size_t>& group, const Scan& sc, const Rewrite& r,
+                                          const std::vector<std::vector<std::uint32_t>>& faces_of,
+                                          std::vector<std::uint32_t>& local,
+                                          std::set<std::pair<std::size_t, std::size_t>>& emptied,
+                                          const std::string& file) {
+  const Prim& p = sc.prims[group[0]];
+  std::vector<std::uint32_t> verts;
+  for (std::size_t pi : group) {
+    if (faces_of[pi].empty()) emptied.insert({sc.prims[pi].mesh, sc.prims[pi].prim});
+    for (std::uint32_t f : faces_of[pi])
+      for (int c = 0; c < 3; ++c) verts.push_back(r.faces[3 * std::size_t(f) + std::size_t(c)]);
+  }
+  if (verts.empty()) return verts;
+  std::sort(verts.begin(), verts.end());
+  verts.erase(std::unique(verts.begin(), verts.end()), verts.end());
+  for (std::size_t i = 0; i < verts.size(); ++i) {
+    local[verts[i]] = std::uint32_t(i);
+    for (std::size_t k = r.offsets[verts[i]]; k < r.offsets[verts[i] + 1]; ++k)
+      if (r.sources[k] < p.first || r.sources[k] >= p.first + p.count)
+        throw Error(file, gltf::prim_place(p.mesh, p.prim),
+                    "internal: a new vertex of this primitive has a source in another POSITION accessor");
+  }
+  return verts;
+}
+
+// Sum of the skin weights of each old vertex over every WEIGHTS_n set: the copied weights are
+// divided by it, so that they sum to 1 (glTF 2.0 §3.7.3.3) even where the input's do not.
+std::vector<double> skin_weight_sums(const Group& g) {
+  std::vector<double> weight_sum(g.p.count, 0.0);
+  for (auto it = g.prim0["attributes"].begin(); it != g.prim0["attributes"].end(); ++it)
+    if (starts_with(it.key(), "WEIGHTS_") && it.value().is_number_unsigned()) {
+      const Values w = old_values(g.a, g.sc, g.p, g.prim0, it.key(), it.value().get<std::size_t>(), g.draco, g.file);
+      if (w.components <= 0) continue;
+      for (std::size_t e = 0; e < g.p.count; ++e)
+        for (std::size_t c = 0; c < std::size_t(w.components); ++c) weight_sum[e] += w.v[e * std::size_t(w.components) + c];
+    }
+  return weight_sum;
+}
+
+// The new positions as 32-bit floats, with their min and max (required for POSITION).
+Json position_accessor(const Group& g, std::vector<std::uint8_t>& bytes, const std::string& aplace) {
+  double lo[3], hi[3];
+  for (std::size_t i = 0; i < g.verts.size(); ++i)
+    for (std::size_t k = 0; k < 3; ++k) {
+      const double x = double(static_cast<float>(g.r.positions[3 * std::size_t(g.verts[i]) + k]));
+      put_f32(bytes, x, g.file, aplace);
+      if (i == 0 || x < lo[k]) lo[k] = x;
+      if (i == 0 || x > hi[k]) hi[k] = x;
+    }
+  Json acc = Json::object();
+  acc["componentType"] = gltf::kFloat;
+  acc["count"] = g.verts.size();
+  acc["type"] = "VEC3";
+  acc["min"] = {lo[0], lo[1], lo[2]};
+  acc["max"] = {hi[0], hi[1], hi[2]};
+  return acc;
+}
+
+// The value of attribute `name` at new vertex v: its sources' values blended by their weights;
+// normals and tangents renormalized (a tangent keeps its dominant source's handedness).
+void blend_value(const Group& g, const Values& old, const std::string& name, bool target, std::uint32_t v,
+                 std::vector<double>& val) {
+  const std::size_t nc = val.size();
+  const Rewrite& r = g.r;
+  std::fill(val.begin(), val.end(), 0.0);
+  for (std::size_t k = r.offsets[v]; k < r.offsets[v + 1]; ++k)
+    for (std::size_t c = 0; c < nc; ++c) val[c] += r.weights[k] * old.v[(std::size_t(r.sources[k]) - g.p.first) * nc + c];
+  if (target || (name != "NORMAL" && name != "TANGENT") || nc < 3) return;
+  double len = std::sqrt(val[0] * val[0] + val[1] * val[1] + val[2] * val[2]);
+  if (!(len > 1e-6)) {  // opposite normals cancel (a Loop vertex at a cube corner): take the dominant one
+    for (std::size_t c = 0; c < 3; ++c) val[c] = old.v[g.dominant(v) * nc + c];
+    len = std::sqrt(val[0] * val[0] + val[1] * val[1] + val[2] * val[2]);
+  }
+  if (len > 0)
+    for (std::size_t c = 0; c < 3; ++c) val[c] /= len;
+  if (name == "TANGENT" && nc == 4) val[3] = old.v[g.dominant(v) * nc + 3];
+}
+
+// Any attribute but the primitive's POSITION: values copied from the dominant source or blended,
+// written as floats or in their own integer type; elements padded to 4 bytes (*stride then set).
+Json attribute_accessor(const Group& g, const std::string& name, std::size_t acc_index, bool from_draco, bool target,
+                        std::vector<std::uint8_t>& bytes, std::size_t& stride, const std::string& aplace) {
+  Values old = old_values(g.a, g.sc, g.p, g.prim0, name, acc_index, from_draco, g.file);
+  const std::size_t nc = std::size_t(old.components);
+  if (nc == 0) throw InputError(g.file, gltf::place_of("accessor", acc_index), "unknown accessor type");
+  // Integer data that are not normalized (JOINTS_n, ids) and skin weights are copied from
+  // the dominant source: a joint index cannot be averaged, and WEIGHTS_n belong to it.
+  const bool integer = old.component_type != gltf::kFloat && !old.normalized;
+  const bool copy = integer || starts_with(name, "JOINTS_") || starts_with(name, "WEIGHTS_");
+  const bool keep_type = starts_with(name, "JOINTS_") && integer;
+  // Normalized integers (KHR_mesh_quantization UVs, normals, colours) are interpolated as
+  // the values they stand for, then quantized again to their own type.
+  const bool requantize = !copy && old.normalized && old.component_type != gltf::kFloat;
+  std::vector<double> val(nc);
+  stride = 0;
+  std::vector<double> lo(nc, 0), hi(nc, 0);
+  for (std::size_t i = 0; i < g.verts.size(); ++i) {
+    const std::uint32_t v = g.verts[i];
+    if (copy) {
+      const std::size_t s = g.dominant(v);
+      for (std::size_t c = 0; c < nc; ++c) val[c] = old.v[s * nc + c];
+      if (starts_with(name, "WEIGHTS_") && !target && g.weight_sum[s] > 0)
+        for (std::size_t c = 0; c < nc; ++c) val[c] /= g.weight_sum[s];
+    } else {
+      blend_value(g, old, name, target, v, val);
+    }
+    const std::size_t element_start = bytes.size();
+    for (std::size_t c = 0; c < nc; ++c) {
+      const double q = requantize ? quantize_normalized(val[c], old.component_type) : val[c];
+      if (keep_type || requantize) put_int(bytes, q, old.component_type);
+      else put_f32(bytes, val[c], g.file, aplace);
+      const double x = keep_type || requantize ? q : double(static_cast<float>(val[c]));
+      if (i == 0 || x < lo[c]) lo[c] = x;
+      if (i == 0 || x > hi[c]) hi[c] = x;
+    }
+    while ((bytes.size() - element_start) % 4) bytes.push_back(0);  // vertex attributes: 4-byte aligned elements
+    if (i == 0) stride = bytes.size();
+  }
+  Json acc = Json::object();
+  acc["componentType"] = keep_type || requantize ? old.component_type : gltf::kFloat;
+  if (requantize) acc["normalized"] = true;
+  acc["count"] = g.verts.size();
+  acc["type"] = old.type;
+  if (name == "POSITION") {  // a morph target's displacements: min/max are required
+    acc["min"] = Json(lo);
+    acc["max"] = Json(hi);
+  }
+  return acc;
+}
+
+// Rebuilds one attribute set (the attributes, or one morph target) into new accessors; returns
+// the new set (name -> accessor index).
+Json rebuild_set(const Group& g, Out& out, const Json& set, bool from_draco, bool target) {
+  Json fresh = Json::object();
+  for (auto it = set.begin(); it != set.end(); ++it) {
+    const std::string name = it.key();
+    const std::string aplace = g.place + " " + name;
+    if (!it.value().is_number_unsigned()) throw InputError(g.file, g.place, "attribute " + name + " is not an accessor index");
+    const std::size_t acc_index = it.value().get<std::size_t>();
+    if (acc_index >= out.json["accessors"].size())
+      throw InputError(g.file, g.place, "attribute " + name + " does not exist");
+    std::vector<std::uint8_t> bytes;
+    std::size_t stride = 0;  // set when elements are padded to 4 bytes
+    const Json acc = name == "POSITION" && !target
+                         ? position_accessor(g, bytes, aplace)
+                         : attribute_accessor(g, name, acc_index, from_draco, target, bytes, stride, aplace);
+    // Element sizes are multiples of 4 except small JOINTS, which are VEC4 (4 or 8 bytes).
+    Json a2 = Json::object();
+    a2["bufferView"] = out.add_view(bytes, 34962);
+    const std::size_t element =
+        std::size_t(components_of(acc["type"].get<std::string>())) * gltf::component_size(acc["componentType"].get<int>());
+    if (stride > element) out.json["bufferViews"].back()["byteStride"] = stride;
+    for (auto jt = acc.begin(); jt != acc.end(); ++jt) a2[jt.key()] = jt.value();
+    fresh[name] = out.add_accessor(a2);
+  }
+  return fresh;
+}
+
+// New indices of one primitive's faces (16-bit while the group's vertices fit), its new
+// attributes and targets; mode and Draco extension dropped.
+void rewrite_primitive(Out& out, Json& prim, const Group& g, const std::vector<std::uint32_t>& faces,
+                       const std::vector<std::uint32_t>& local, const Json& attributes, const Json& targets) {
+  prim["attributes"] = attributes;
+  if (!targets.is_null()) prim["targets"] = targets;
+  std::vector<std::uint8_t> ib;
+  const bool wide = g.verts.size() > 65535;
+  for (std::uint32_t f : faces)
+    for (int c = 0; c < 3; ++c) {
+      const std::uint32_t li = local[g.r.faces[3 * std::size_t(f) + std::size_t(c)]];
+      if (wide) gltf::append_u32(ib, li);
+      else put_int(ib, li, gltf::kUnsignedShort);
+    }
+  Json ia = Json::object();
+  ia["bufferView"] = out.add_view(ib, 34963);
+  ia["componentType"] = wide ? gltf::kUnsignedInt : gltf::kUnsignedShort;
+  ia["count"] = 3 * faces.size();
+  ia["type"] = "SCALAR";
+  prim["indices"] = out.add_accessor(ia);
+  prim.erase("mode");
+  if (g.draco) {
+    prim["extensions"].erase("KHR_draco_mesh_compression");
+    if (prim["extensions"].empty()) prim.erase("extensions");
+  }
+}
+
+// Rebuilds every group of primitives that keeps faces; returns the (mesh, primitive) pairs left
+// without faces.
+std::set<std::pair<std::size_t, std::size_t>> rebuild_primitives(const Asset& a, const Scan& sc, const Rewrite& r,
+                                                                 Out& out, const std::string& file) {
+  const std::vector<std::vector<std::uint32_t>> faces_of = faces_by_primitive(sc, r);
+  std::vector<std::uint32_t> local(r.num_vertices(), 0xFFFFFFFFu);
+  std::set<std::pair<std::size_t, std::size_t>> emptied;
+  for (const std::vector<std::size_t>& group : group_primitives(out.json, sc)) {
+    const Prim& p = sc.prims[group[0]];
+    Group g{a, sc, r, p, file, gltf::prim_place(p.mesh, p.prim), Json(), p.draco_view >= 0, {}, {}};
+    g.verts = group_vertices(group, sc, r, faces_of, local, emptied, file);
+    if (g.verts.empty()) continue;
+    g.prim0 = out.json["meshes"][p.mesh]["primitives"][p.prim];
+    g.weight_sum = skin_weight_sums(g);
+    const Json attributes = rebuild_set(g, out, g.prim0["attributes"], g.draco, false);
+    Json targets;
+    if (g.prim0.contains("targets") && g.prim0["targets"].is_array()) {
+      targets = Json::array();
+      for (const Json& t : g.prim0["targets"]) targets.push_back(rebuild_set(g, out, t, false, true));
+    }
+    for (std::size_t pi : group)
+      if (!faces_of[pi].empty())
+        rewrite_primitive(out, out.json["meshes"][sc.prims[pi].mesh]["primitives"][sc.prims[pi].prim], g,
+                          faces_of[pi], local, attributes, targets);
+    for (std::uint32_t v : g.verts) local[v] = 0xFFFFFFFFu;
+  }
+  return emptied;
+}
+
+// Primitives left without faces go; then meshes left without primitives, and the nodes' uses
+// of them (with their skin and morph weights).
+void drop_emptied(Json& json, const std::set<std::pair<std::size_t, std::size_t>>& emptied) {
+  if (emptied.empty()) return;
+  Json& meshes = json["meshes"];
+  std::vector<long> new_index(meshes.size(), -1);
+  Json kept = Json::array();
+  for (std::size_t m = 0; m < meshes.size(); ++m) {
+    Json mesh = meshes[m];
+    Json prims = Json::array();
+    for (std::size_t p = 0; p < mesh["primitives"].size(); ++p)
+      if (!emptied.count({m, p})) prims.push_back(mesh["primitives"][p]);
+    if (prims.empty()) continue;
+    mesh["primitives"] = prims;
+    new_index[m] = long(kept.size());
+    kept.push_back(mesh);
+  }
+  meshes = kept;
+  if (meshes.empty()) json.erase("meshes");
+  if (!json.contains("nodes")) return;
+  for (Json& node : json["nodes"]) {
+    if (!node.contains("mesh") || !node["mesh"].is_number_unsigned()) continue;
+    const std::size_t m = node["mesh"].get<std::size_t>();
+    if (m < new_index.size() && new_index[m] >= 0) {
+      node["mesh"] = new_index[m];
+    } else {
+      node.erase("mesh");
+      node.erase("skin");
+      node.erase("weights");
+    }
+  }
+}
+
+// The Draco extension stays declared only while a primitive uses it.
+void drop_unused_draco(Json& json, const std::string& file) {
+  if (json.contains("meshes"))
+    for (const Json& mesh : json["meshes"])
+      for (const Json& prim : gltf::array_member(mesh, "primitives", file))
+        if (draco_of(prim)) return;
+  for (const char* key : {"extensionsUsed", "extensionsRequired"})
+    if (json.contains(key) && json[key].is_array()) {
+      Json list = Json::array();
+      for (const Json& e : json[key])
+        if (!(e.is_string() && e.get<std::string>() == "KHR_draco_mesh_compression")) list.push_back(e);
+      if (list.empty()) json.erase(key);
+      else json[key] = list;
+    }
+}
+
+// Declares where the new data live: the GLB binary chunk grown, a new data-URI buffer (GLB
+// without one) or a new external file (.gltf, named to clash with no resource). Returns the
+// resources of the intermediate asset.
+std::vector<Resource> attach_new_data(Out& out, bool glb, const std::vector<Resource>& old_resources) {
+  Json& json = out.json;
+  std::vector<Resource> resources = old_resources;
+  if (!json.contains("buffers")) json["buffers"] = Json::array();
+  if (out.into_bin) {
+    json["buffers"][0]["byteLength"] = out.extra.size();
+    return resources;
+  }
+  if (out.extra.empty()) return resources;  // (every face gone: no new data, and a 0-byte buffer is invalid)
+  Json b = Json::object();
+  if (glb) {
+    b["uri"] = "data:application/octet-stream;base64," + gltf::base64_encode(out.extra.data(), out.extra.size());
+  } else {
+    std::set<std::string> taken;
+    for (const Resource& res : resources) taken.insert(res.uri);
+    std::string name = "wm_rewrite.bin";
+    for (int i = 1; taken.count(name); ++i) name = "wm_rewrite_" + std::to_string(i) + ".bin";
+    b["uri"] = gltf::percent_encode(name);
+    resources.push_back(Resource{name, out.extra});
+  }
+  b["byteLength"] = out.extra.size();
+  json["buffers"].push_back(b);
+  return resources;
+}
+
+// The intermediate asset's bytes: the JSON text in the input's indentation, in a GLB container
+// (with the grown binary chunk) when the input was one.
+std::vector<std::uint8_t> serialize(const Asset& a, const Out& out, const std::string& file) {
+  std::vector<std::uint8_t> bytes;
+  const std::string text = a.json.dump(a.indent, a.indent_char, false, Json::error_handler_t::replace);
+  if (!a.glb) return std::vector<std::uint8_t>(text.begin(), text.end());
+  const std::size_t jlen = (text.size() + 3) & ~std::size_t(3);
+  const std::size_t blen = out.into_bin ? (out.extra.size() + 3) & ~std::size_t(3) : 0;
+  const std::size_t total = 12 + 8 + jlen + (out.into_bin ? 8 + blen : 0);
+  if (total > 0xFFFFFFFFull) throw OutputError(file, "", "the GLB would exceed 4 GiB");
+  bytes.insert(bytes.end(), {'g', 'l', 'T', 'F'});
+  gltf::append_u32(bytes, 2);
+  gltf::append_u32(bytes, std::uint32_t(total));
+  gltf::append_u32(bytes, std::uint32_t(jlen));
+  gltf::append_u32(bytes, gltf::kChunkJson);
+  bytes.insert(bytes.end(), text.begin(), text.end());
+  bytes.resize(bytes.size() + jlen - text.size(), ' ');
+  if (out.into_bin) {
+    gltf::append_u32(bytes, std::uint32_t(blen));
+    gltf::append_u32(bytes, gltf::kChunkBin);
+    bytes.insert(bytes.end(), out.extra.begin(), out.extra.end());
+    bytes.resize(bytes.size() + blen - out.extra.size(), 0);
+  }
+  return bytes;
+}
+
 }  // namespace
 
 std::vector<std::uint32_t> gltf_source_faces(const Document& doc) {
@@ -248,317 +650,21 @@ std::vector<std::uint32_t> gltf_source_faces(const Document& doc) {
 
 Output rewrite_gltf(const Document& doc, const Rewrite& r, const WriteOptions& options) {
   const std::string& file = doc.name;
+  // The asset re-read and its primitives enumerated as the reader did (checks they match doc).
   gltf::LoadContext ctx;
   ctx.resources = &doc.resources;
   Asset a = gltf::load_asset(doc.bytes, file, ctx);
   const Scan sc = scan(doc, a);
-  Json& json = a.json;
-  if (!json.contains("bufferViews")) json["bufferViews"] = Json::array();
-  if (!json.contains("accessors")) json["accessors"] = Json::array();
-  const bool into_bin = a.glb && !a.buffers.empty() && a.buffers[0].kind == gltf::BufferKind::glb_bin;
-  std::vector<std::uint8_t> extra;
-  if (into_bin) extra = a.buffers[0].bytes;
-  const std::size_t buffer_index = into_bin ? 0 : a.buffers.size();
-
-  auto add_view = [&](const std::vector<std::uint8_t>& bytes, int target) {
-    extra.resize((extra.size() + 3) & ~std::size_t(3), 0);
-    Json bv = Json::object();
-    bv["buffer"] = buffer_index;
-    bv["byteOffset"] = extra.size();
-    bv["byteLength"] = bytes.size();
-    bv["target"] = target;
-    extra.insert(extra.end(), bytes.begin(), bytes.end());
-    json["bufferViews"].push_back(bv);
-    return json["bufferViews"].size() - 1;
-  };
-  auto add_accessor = [&](Json acc) {
-    json["accessors"].push_back(std::move(acc));
-    return json["accessors"].size() - 1;
-  };
-
-  // Faces of each primitive, in the new order.
-  std::vector<std::vector<std::uint32_t>> faces_of(sc.prims.size());
-  for (std::size_t f = 0; f < r.num_faces(); ++f) faces_of[sc.prim_of_face[r.face_origin[f]]].push_back(std::uint32_t(f));
-
-  // Primitives with the same POSITION accessor, attributes, targets and Draco data share their
-  // new accessors (so that the welded mesh stays connected across them, as the reader welds).
-  std::vector<std::vector<std::size_t>> groups;
-  {
-    std::map<std::string, std::size_t> group_of;
-    for (std::size_t pi = 0; pi < sc.prims.size(); ++pi) {
-      const Json& prim = json["meshes"][sc.prims[pi].mesh]["primitives"][sc.prims[pi].prim];
-      std::string key = prim["attributes"].dump();
-      if (prim.contains("targets")) key += "|" + prim["targets"].dump();
-      if (const Json* d = draco_of(prim)) key += "|" + d->dump();
-      auto [it, fresh] = group_of.try_emplace(key, groups.size());
-      if (fresh) groups.emplace_back();
-      groups[it->second].push_back(pi);
-    }
-  }
-
-  std::vector<std::uint32_t> local(r.num_vertices(), 0xFFFFFFFFu);
-  std::set<std::pair<std::size_t, std::size_t>> emptied;  // (mesh, prim) left without faces
-  for (const std::vector<std::size_t>& group : groups) {
-    const Prim& p = sc.prims[group[0]];
-    const std::string place = gltf::prim_place(p.mesh, p.prim);
-    // The group's vertices: those its faces use, in order of the new vertex index.
-    std::vector<std::uint32_t> verts;
-    for (std::size_t pi : group) {
-      if (faces_of[pi].empty()) emptied.insert({sc.prims[pi].mesh, sc.prims[pi].prim});
-      for (std::uint32_t f : faces_of[pi])
-        for (int c = 0; c < 3; ++c) verts.push_back(r.faces[3 * std::size_t(f) + std::size_t(c)]);
-    }
-    if (verts.empty()) continue;
-    std::sort(verts.begin(), verts.end());
-    verts.erase(std::unique(verts.begin(), verts.end()), verts.end());
-    for (std::size_t i = 0; i < verts.size(); ++i) {
-      local[verts[i]] = std::uint32_t(i);
-      for (std::size_t k = r.offsets[verts[i]]; k < r.offsets[verts[i] + 1]; ++k)
-        if (r.sources[k] < p.first || r.sources[k] >= p.first + p.count)
-          throw Error(file, place, "internal: a new vertex of this primitive has a source in another POSITION accessor");
-    }
-    const std::size_t nv = verts.size();
-    auto dominant = [&](std::uint32_t v) {
-      std::size_t best = r.offsets[v];
-      for (std::size_t k = best + 1; k < r.offsets[v + 1]; ++k)
-        if (r.weights[k] > r.weights[best]) best = k;
-      return std::size_t(r.sources[best]) - p.first;
-    };
-
-    const Json prim0 = json["meshes"][p.mesh]["primitives"][p.prim];
-    const bool draco = p.draco_view >= 0;
-    // Sum of the skin weights of each old vertex over every WEIGHTS_n set: the copied weights
-    // are divided by it, so that they sum to 1 (glTF 2.0 §3.7.3.3) even where the input's do not.
-    std::vector<double> weight_sum(p.count, 0.0);
-    for (auto it = prim0["attributes"].begin(); it != prim0["attributes"].end(); ++it)
-      if (starts_with(it.key(), "WEIGHTS_") && it.value().is_number_unsigned()) {
-        const Values w = old_values(a, sc, p, prim0, it.key(), it.value().get<std::size_t>(), draco, file);
-        if (w.components <= 0) continue;
-        for (std::size_t e = 0; e < p.count; ++e)
-          for (std::size_t c = 0; c < std::size_t(w.components); ++c) weight_sum[e] += w.v[e * std::size_t(w.components) + c];
-      }
-    // Rebuilds one attribute set (the attributes, or one morph target) into new accessors.
-    auto rebuild = [&](const Json& set, bool from_draco, bool target) {
-      Json fresh = Json::object();
-      for (auto it = set.begin(); it != set.end(); ++it) {
-        const std::string name = it.key();
-        const std::string aplace = place + " " + name;
-        if (!it.value().is_number_unsigned())
-          throw InputError(file, place, "attribute " + name + " is not an accessor index");
-        const std::size_t acc_index = it.value().get<std::size_t>();
-        if (acc_index >= json["accessors"].size()) throw InputError(file, place, "attribute " + name + " does not exist");
-        std::vector<std::uint8_t> bytes;
-        std::size_t stride = 0;  // set when elements are padded to 4 bytes
-        Json acc = Json::object();
-        if (name == "POSITION" && !target) {
-          double lo[3], hi[3];
-          for (std::size_t i = 0; i < nv; ++i)
-            for (std::size_t k = 0; k < 3; ++k) {
-              const double x = double(static_cast<float>(r.positions[3 * std::size_t(verts[i]) + k]));
-              put_f32(bytes, x, file, aplace);
-              if (i == 0 || x < lo[k]) lo[k] = x;
-              if (i == 0 || x > hi[k]) hi[k] = x;
-            }
-          acc["componentType"] = gltf::kFloat;
-          acc["count"] = nv;
-          acc["type"] = "VEC3";
-          acc["min"] = {lo[0], lo[1], lo[2]};
-          acc["max"] = {hi[0], hi[1], hi[2]};
-        } else {
-          Values old = old_values(a, sc, p, prim0, name, acc_index, from_draco, file);
-          const std::size_t nc = std::size_t(old.components);
-          if (nc == 0) throw InputError(file, gltf::place_of("accessor", acc_index), "unknown accessor type");
-          // Integer data that are not normalized (JOINTS_n, ids) and skin weights are copied from
-          // the dominant source: a joint index cannot be averaged, and WEIGHTS_n belong to it.
-          const bool integer = old.component_type != gltf::kFloat && !old.normalized;
-          const bool copy = integer || starts_with(name, "JOINTS_") || starts_with(name, "WEIGHTS_");
-          const bool keep_type = starts_with(name, "JOINTS_") && integer;
-          // Normalized integers (KHR_mesh_quantization UVs, normals, colours) are interpolated as
-          // the values they stand for, then quantized again to their own type.
-          const bool requantize = !copy && old.normalized && old.component_type != gltf::kFloat;
-          std::vector<double> val(nc);
-          stride = 0;
-          std::vector<double> lo(nc, 0), hi(nc, 0);
-          for (std::size_t i = 0; i < nv; ++i) {
-            const std::uint32_t v = verts[i];
-            if (copy) {
-              const std::size_t s = dominant(v);
-              for (std::size_t c = 0; c < nc; ++c) val[c] = old.v[s * nc + c];
-              if (starts_with(name, "WEIGHTS_") && !target && weight_sum[s] > 0)
-                for (std::size_t c = 0; c < nc; ++c) val[c] /= weight_sum[s];
-            } else {
-              std::fill(val.begin(), val.end(), 0.0);
-              for (std::size_t k = r.offsets[v]; k < r.offsets[v + 1]; ++k)
-                for (std::size_t c = 0; c < nc; ++c)
-                  val[c] += r.weights[k] * old.v[(std::size_t(r.sources[k]) - p.first) * nc + c];
-              if (!target && (name == "NORMAL" || name == "TANGENT") && nc >= 3) {
-                double len = std::sqrt(val[0] * val[0] + val[1] * val[1] + val[2] * val[2]);
-                if (!(len > 1e-6)) {  // opposite normals cancel (a Loop vertex at a cube corner): take the dominant one
-                  for (std::size_t c = 0; c < 3; ++c) val[c] = old.v[dominant(v) * nc + c];
-                  len = std::sqrt(val[0] * val[0] + val[1] * val[1] + val[2] * val[2]);
-                }
-                if (len > 0)
-                  for (std::size_t c = 0; c < 3; ++c) val[c] /= len;
-                if (name == "TANGENT" && nc == 4) val[3] = old.v[dominant(v) * nc + 3];
-              }
-            }
-            const std::size_t element_start = bytes.size();
-            for (std::size_t c = 0; c < nc; ++c) {
-              const double q = requantize ? quantize_normalized(val[c], old.component_type) : val[c];
-              if (keep_type || requantize) put_int(bytes, q, old.component_type);
-              else put_f32(bytes, val[c], file, aplace);
-              const double x = keep_type || requantize ? q : double(static_cast<float>(val[c]));
-              if (i == 0 || x < lo[c]) lo[c] = x;
-              if (i == 0 || x > hi[c]) hi[c] = x;
-            }
-            while ((bytes.size() - element_start) % 4) bytes.push_back(0);  // vertex attributes: 4-byte aligned elements
-            if (i == 0) stride = bytes.size();
-          }
-          acc["componentType"] = keep_type || requantize ? old.component_type : gltf::kFloat;
-          if (requantize) acc["normalized"] = true;
-          acc["count"] = nv;
-          acc["type"] = old.type;
-          if (name == "POSITION") {  // a morph target's displacements: min/max are required
-            acc["min"] = Json(lo);
-            acc["max"] = Json(hi);
-          }
-        }
-        // Element sizes are multiples of 4 except small JOINTS, which are VEC4 (4 or 8 bytes).
-        Json a2 = Json::object();
-        a2["bufferView"] = add_view(bytes, 34962);
-        const std::size_t element = std::size_t(components_of(acc["type"].get<std::string>())) *
-                                    gltf::component_size(acc["componentType"].get<int>());
-        if (stride > element) json["bufferViews"].back()["byteStride"] = stride;
-        for (auto jt = acc.begin(); jt != acc.end(); ++jt) a2[jt.key()] = jt.value();
-        fresh[name] = add_accessor(a2);
-      }
-      return fresh;
-    };
-
-    const Json attributes = rebuild(prim0["attributes"], draco, false);
-    Json targets;
-    if (prim0.contains("targets") && prim0["targets"].is_array()) {
-      targets = Json::array();
-      for (const Json& t : prim0["targets"]) targets.push_back(rebuild(t, false, true));
-    }
-    for (std::size_t pi : group) {
-      if (faces_of[pi].empty()) continue;
-      Json& prim = json["meshes"][sc.prims[pi].mesh]["primitives"][sc.prims[pi].prim];
-      prim["attributes"] = attributes;
-      if (!targets.is_null()) prim["targets"] = targets;
-      std::vector<std::uint8_t> ib;
-      const bool wide = nv > 65535;
-      for (std::uint32_t f : faces_of[pi])
-        for (int c = 0; c < 3; ++c) {
-          const std::uint32_t li = local[r.faces[3 * std::size_t(f) + std::size_t(c)]];
-          if (wide) gltf::append_u32(ib, li);
-          else put_int(ib, li, gltf::kUnsignedShort);
-        }
-      Json ia = Json::object();
-      ia["bufferView"] = add_view(ib, 34963);
-      ia["componentType"] = wide ? gltf::kUnsignedInt : gltf::kUnsignedShort;
-      ia["count"] = 3 * faces_of[pi].size();
-      ia["type"] = "SCALAR";
-      prim["indices"] = add_accessor(ia);
-      prim.erase("mode");
-      if (draco) {
-        prim["extensions"].erase("KHR_draco_mesh_compression");
-        if (prim["extensions"].empty()) prim.erase("extensions");
-      }
-    }
-    for (std::uint32_t v : verts) local[v] = 0xFFFFFFFFu;
-  }
-
-  // Primitives left without faces go; then meshes left without primitives, and their uses.
-  if (!emptied.empty()) {
-    Json& meshes = json["meshes"];
-    std::vector<long> new_index(meshes.size(), -1);
-    Json kept = Json::array();
-    for (std::size_t m = 0; m < meshes.size(); ++m) {
-      Json mesh = meshes[m];
-      Json prims = Json::array();
-      for (std::size_t p = 0; p < mesh["primitives"].size(); ++p)
-        if (!emptied.count({m, p})) prims.push_back(mesh["primitives"][p]);
-      if (prims.empty()) continue;
-      mesh["primitives"] = prims;
-      new_index[m] = long(kept.size());
-      kept.push_back(mesh);
-    }
-    meshes = kept;
-    if (meshes.empty()) json.erase("meshes");
-    if (json.contains("nodes"))
-      for (Json& node : json["nodes"]) {
-        if (!node.contains("mesh") || !node["mesh"].is_number_unsigned()) continue;
-        const std::size_t m = node["mesh"].get<std::size_t>();
-        if (m < new_index.size() && new_index[m] >= 0) {
-          node["mesh"] = new_index[m];
-        } else {
-          node.erase("mesh");
-          node.erase("skin");
-          node.erase("weights");
-        }
-      }
-  }
-
-  // The Draco extension stays declared only while a primitive uses it.
-  bool draco_used = false;
-  if (json.contains("meshes"))
-    for (const Json& mesh : json["meshes"])
-      for (const Json& prim : gltf::array_member(mesh, "primitives", file))
-        if (draco_of(prim)) draco_used = true;
-  if (!draco_used)
-    for (const char* key : {"extensionsUsed", "extensionsRequired"})
-      if (json.contains(key) && json[key].is_array()) {
-        Json list = Json::array();
-        for (const Json& e : json[key])
-          if (!(e.is_string() && e.get<std::string>() == "KHR_draco_mesh_compression")) list.push_back(e);
-        if (list.empty()) json.erase(key);
-        else json[key] = list;
-      }
-
-  // The intermediate asset.
-  std::vector<Resource> resources = doc.resources;
-  if (!json.contains("buffers")) json["buffers"] = Json::array();
-  if (into_bin) {
-    json["buffers"][0]["byteLength"] = extra.size();
-  } else if (!extra.empty()) {  // (every face gone: no new data, and a 0-byte buffer is invalid)
-    Json b = Json::object();
-    if (a.glb) {
-      b["uri"] = "data:application/octet-stream;base64," + gltf::base64_encode(extra.data(), extra.size());
-    } else {
-      std::set<std::string> taken;
-      for (const Resource& res : resources) taken.insert(res.uri);
-      std::string name = "wm_rewrite.bin";
-      for (int i = 1; taken.count(name); ++i) name = "wm_rewrite_" + std::to_string(i) + ".bin";
-      b["uri"] = gltf::percent_encode(name);
-      resources.push_back(Resource{name, extra});
-    }
-    b["byteLength"] = extra.size();
-    json["buffers"].push_back(b);
-  }
-  std::vector<std::uint8_t> bytes;
-  const std::string text = json.dump(a.indent, a.indent_char, false, Json::error_handler_t::replace);
-  if (a.glb) {
-    const std::size_t jlen = (text.size() + 3) & ~std::size_t(3);
-    const std::size_t blen = into_bin ? (extra.size() + 3) & ~std::size_t(3) : 0;
-    const std::size_t total = 12 + 8 + jlen + (into_bin ? 8 + blen : 0);
-    if (total > 0xFFFFFFFFull) throw OutputError(file, "", "the GLB would exceed 4 GiB");
-    bytes.insert(bytes.end(), {'g', 'l', 'T', 'F'});
-    gltf::append_u32(bytes, 2);
-    gltf::append_u32(bytes, std::uint32_t(total));
-    gltf::append_u32(bytes, std::uint32_t(jlen));
-    gltf::append_u32(bytes, gltf::kChunkJson);
-    bytes.insert(bytes.end(), text.begin(), text.end());
-    bytes.resize(bytes.size() + jlen - text.size(), ' ');
-    if (into_bin) {
-      gltf::append_u32(bytes, std::uint32_t(blen));
-      gltf::append_u32(bytes, gltf::kChunkBin);
-      bytes.insert(bytes.end(), extra.begin(), extra.end());
-      bytes.resize(bytes.size() + blen - extra.size(), 0);
-    }
-  } else {
-    bytes.assign(text.begin(), text.end());
-  }
+  // New accessors and indices for every primitive that keeps faces.
+  Out out = start_output(a);
+  const auto emptied = rebuild_primitives(a, sc, r, out, file);
+  // Primitives, meshes and the Draco declaration that nothing uses any more go.
+  drop_emptied(a.json, emptied);
+  drop_unused_draco(a.json, file);
+  // The new data attached and the intermediate asset assembled.
+  std::vector<Resource> resources = attach_new_data(out, a.glb, doc.resources);
+  std::vector<std::uint8_t> bytes = serialize(a, out, file);
+  // Read back (which checks it) and written as the position writer writes.
   Document nd = read_document(std::move(bytes), doc.name, ReadOptions{}, std::move(resources));
   return write_document(nd, nd.mesh.positions, options);
 }

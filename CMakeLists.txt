@@ -12,6 +12,7 @@ option(WM_WERROR "Treat warnings as errors" OFF)
 set(WM_SANITIZE "" CACHE STRING "Sanitizers to build with: address, undefined, or address,undefined")
 option(WM_BUILD_TESTS "Build the doctest suite" ON)
 option(WM_BUILD_BENCH "Build the benchmark program" ON)
+option(WM_FORMAT_CHECK "A test checks that the sources are formatted as .clang-format says (scripts/check_format.sh)" OFF)
 
 # Every dependency is a Debian package (see .ci/run for the list).
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -219,6 +220,13 @@ if(WM_BUILD_TESTS)
                    --except io/ply.cpp:read_binary
                    --except io/wmc.cpp:read_wmc
                    ${CMAKE_CURRENT_SOURCE_DIR}/libwm ${CMAKE_CURRENT_SOURCE_DIR}/tools ${CMAKE_CURRENT_SOURCE_DIR}/bench)
+  # Formatting against .clang-format (scripts/check_format.sh). Off until the tree has been
+  # formatted once (scripts/check_format.sh --fix); then WM_FORMAT_CHECK=ON makes it a test.
+  if(WM_FORMAT_CHECK)
+    add_test(NAME "structure: sources formatted as .clang-format says"
+             COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_format.sh)
+    set_tests_properties("structure: sources formatted as .clang-format says" PROPERTIES LABELS format)
+  endif()
   wm_add_test(test_reference)
   add_dependencies(test_reference wm-embed wm-attack wm-detect)  # it runs the programs
   add_dependencies(test_attack wm-attack wm-normalize)  # they run the programs

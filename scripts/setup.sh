@@ -27,6 +27,8 @@ if ((tests)); then
   packages+=(man-db groff-base zsh)
   # The fuzz targets of fuzz/ (docs/reliability.md): clang with libFuzzer's runtime.
   packages+=(clang libclang-rt-14-dev)
+  # scripts/check_format.sh (the format test): the clang-format of the same release as clang.
+  packages+=(clang-format-14)
   # Node.js runs the glTF validator; a machine may already have it from elsewhere (with its own npm).
   command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
 fi

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <map>
 #include <set>
@@ -1112,5 +1113,75 @@ TEST_CASE("cmake --install puts the man pages and completions where man and the 
     CHECK(run("man -l " + q(prefix + "/share/man/man1/" + std::string(t) + ".1")).status == 0);
     CHECK(wmtest::file_exists(prefix + "/share/bash-completion/completions/" + t));
     CHECK(wmtest::file_exists(prefix + "/share/zsh/site-functions/_" + std::string(t)));
+  }
+}
+
+TEST_CASE("every tool reads and writes an OBJ whose comment lines end in a backslash (issue 15)") {
+  // The sample with a comment ending in `\` just before its first `v` and one after a `g` just
+  // before its first `f`: a reader or rewriter that took the backslash for a continuation would
+  // swallow a vertex or a face (wm-attack reorder used to exit 5 on such a file).
+  const std::string dir = wmtest::temp_dir();
+  std::string obj;
+  bool v_done = false, f_done = false;
+  const std::vector<std::uint8_t> sample_bytes = wmtest::read_bytes(sample());
+  std::istringstream lines(std::string(sample_bytes.begin(), sample_bytes.end()));
+  for (std::string line; std::getline(lines, line);) {
+    if (!v_done && line.rfind("v ", 0) == 0) obj += "# a comment that ends in a backslash \\\n", v_done = true;
+    if (!f_done && line.rfind("f ", 0) == 0) obj += "g side # another one \\\n", f_done = true;
+    obj += line + "\n";
+  }
+  REQUIRE((v_done && f_done));
+  const std::string in = dir + "/c.obj";
+  wmtest::write_text(in, obj);
+  const wm::Document src = wm::read_document(sample_bytes, "cube_subd.obj");
+  const std::string t = wmtest::tool("");
+  // What each run must give: its exit status, and the OBJ it writes (read back) with the
+  // input's connectivity (same), or any non-empty mesh (a topology attack or the remesher).
+  enum class Out { none, same, mesh };
+  struct Case {
+    const char* what;
+    std::string command;
+    int status;
+    Out out;
+  };
+  const std::string k = " --key k ", o = " -o " + q(dir + "/out.obj");
+  std::vector<Case> all = {
+      {"wm-normalize", t + "wm-normalize " + q(in) + " | " + t + "wm-analyze | " + t + "wm-synthesize" + o, 0, Out::same},
+      {"wm-analyze", t + "wm-analyze " + q(in) + " | " + t + "wm-synthesize" + o, 0, Out::same},
+      {"wm-analyze --info", t + "wm-analyze --info " + q(in), 0, Out::none},
+      {"wm-synthesize", t + "wm-analyze " + q(in) + " | " + t + "wm-synthesize" + o, 0, Out::same},
+      {"wm-embed", t + "wm-embed -q" + k + q(in) + o, 0, Out::same},
+      {"wm-detect (unmarked)", t + "wm-detect" + k + q(in), 1, Out::none},
+      {"wm-detect (marked)", t + "wm-embed -q" + k + q(in) + " | " + t + "wm-detect" + k, 0, Out::none},
+      {"wm-compare", t + "wm-compare " + q(in) + " " + q(in), 0, Out::none},
+      {"wm-remesh", t + "wm-remesh -q -J 1 " + q(in) + o, 0, Out::mesh},
+  };
+  // wm-attack: every attack, the position attacks (which patch the positions) and the topology
+  // attacks (which rewrite the file).
+  for (const char* a : {"noise --amplitude 0.01", "taubin", "laplacian", "quantize --bits 12", "rotate --x 10",
+                        "scale --factor 2", "translate --by 1,2,3", "similarity --seed 2"})
+    all.push_back({a, t + "wm-attack " + a + " " + q(in) + o, 0, Out::same});
+  for (const char* a : {"crop --fraction 0.2", "reorder --seed 3", "subdivide --levels 1", "simplify --ratio 0.5",
+                        "draco"})
+    all.push_back({a, t + "wm-attack " + a + " " + q(in) + o, 0, Out::mesh});
+  for (const Case& c : all) {
+    CAPTURE(c.what);
+    std::remove((dir + "/out.obj").c_str());
+    const auto r = run(c.command);
+    CAPTURE(r.err);
+    CHECK(r.status == c.status);
+    CHECK(r.err.find("internal") == std::string::npos);
+    if (c.out == Out::none) continue;
+    REQUIRE(wmtest::file_exists(dir + "/out.obj"));
+    const wm::Document back = wm::read_document(wmtest::read_bytes(dir + "/out.obj"), "out.obj");
+    if (c.out == Out::same) {
+      CHECK(back.mesh.faces == src.mesh.faces);
+      CHECK(back.mesh.num_vertices() == src.mesh.num_vertices());
+    } else {
+      CHECK(back.mesh.num_faces() > 0);
+    }
+    // The comment is carried (a rewriter may add a space after its backslash).
+    const std::vector<std::uint8_t> bytes = wmtest::read_bytes(dir + "/out.obj");
+    CHECK(std::string(bytes.begin(), bytes.end()).find("# a comment that ends in a backslash \\") != std::string::npos);
   }
 }

@@ -190,7 +190,7 @@ if(WM_BUILD_TESTS)
   endfunction()
   wm_add_test(test_mesh)
   wm_add_test(test_io_formats)
-  wm_add_test(test_io_gltf)
+  wm_add_test(test_io_gltf tests/tinygltf_probe.cpp)  # tinygltf: the evidence of docs/gltf.md
   target_link_libraries(test_io_gltf PRIVATE meshoptimizer::meshoptimizer)  # builds meshopt test data
   wm_add_test(test_wmc)
   wm_add_test(test_normalize)

@@ -29,6 +29,7 @@
 #include "io/formats.hpp"
 #include "io/gltf/gltf.hpp"
 #include "test_support.hpp"
+#include "tinygltf_probe.hpp"
 #include "wm/document.hpp"
 #include "wm/error.hpp"
 #include "wm/gltf.hpp"
@@ -1447,4 +1448,54 @@ TEST_CASE("hostile EXT_meshopt_compression: counts, strides, filters and ranges 
   const ChildResult c = in_child([&] { read_bytes_doc(make(Json::object(), 4000000000ull)); });
   CHECK(c.status == 0);
   CHECK(c.peak_mib < 256);
+}
+
+// ================================================================================================
+// tinygltf (docs/gltf.md "tinygltf: what it does here, and why the loader stays ours")
+
+TEST_CASE("tinygltf 2.7's loader refuses valid assets that the reader reads: the evidence of docs/gltf.md") {
+  const std::string dir = wmtest::temp_dir();
+  // Draco: the indices accessor of a KHR_draco_mesh_compression primitive has no bufferView
+  // (glTF 2.0 §3.6.2.4 allows it; the data are in the Draco stream).
+  const std::string draco = data_path("gltf-draco-testdata/Box/glTF-Draco-Binary/Box_Draco.glb");
+  // EXT_meshopt_compression: gltfpack -cc writes a fallback buffer without uri beside the GLB
+  // binary chunk (a GLB) or beside the .bin (a .gltf).
+  wm::Document blob = wm::read_document_file(wmtest::source_dir() + "/data/blob.obj");
+  wmtest::write_bytes(dir + "/blob.glb", wm::write_mesh(blob.mesh, wm::Format::glb).bytes);
+  const std::string gp = npm_tool("gltfpack");
+  REQUIRE(wmtest::run(gp + " -cc -i " + q(dir + "/blob.glb") + " -o " + q(dir + "/mo.glb")).status == 0);
+  wmtest::run("mkdir -p " + q(dir + "/g"));
+  REQUIRE(wmtest::run(gp + " -cc -i " + q(dir + "/blob.glb") + " -o " + q(dir + "/g/mo.gltf")).status == 0);
+  // A buffer file longer than its byteLength (glTF 2.0 §3.6.1.1 asks only for at least that many).
+  wmtest::run("mkdir -p " + q(dir + "/long"));
+  wmtest::write_bytes(dir + "/long/Box.gltf", wmtest::read_bytes(data_path("gltf-draco-testdata/Box/glTF/Box.gltf")));
+  std::vector<std::uint8_t> bin = wmtest::read_bytes(data_path("gltf-draco-testdata/Box/glTF/Box0.bin"));
+  bin.resize(bin.size() + 7, 0);
+  wmtest::write_bytes(dir + "/long/Box0.bin", bin);
+  struct Case {
+    std::string path, tinygltf_says;
+  };
+  const std::vector<Case> refused = {
+      {draco, "invalid bufferView"},
+      {dir + "/mo.glb", "Invalid `byteLength'"},
+      {dir + "/g/mo.gltf", "'uri' is missing"},
+      {dir + "/long/Box.gltf", "File size mismatch"},
+  };
+  for (const Case& c : refused) {
+    CAPTURE(c.path);
+    const wmtest::TinygltfResult t = wmtest::tinygltf_load(c.path);
+    CAPTURE(t.error);
+    CHECK_FALSE(t.ok);
+    CHECK(t.error.find(c.tinygltf_says) != std::string::npos);
+    const wm::Document d = read(c.path);
+    CHECK(d.mesh.num_faces() > 0);
+  }
+  // The probe itself loads what tinygltf can: the same Box without Draco, GLB and .gltf.
+  for (const char* ok : {"gltf-draco-testdata/Box/glTF-Binary/Box.glb", "gltf-draco-testdata/Box/glTF/Box.gltf"}) {
+    const wmtest::TinygltfResult t = wmtest::tinygltf_load(data_path(ok));
+    CAPTURE(t.error);
+    CHECK(t.ok);
+    CHECK(t.accessors == 3);
+    CHECK(read(data_path(ok)).mesh.num_faces() == 12);
+  }
 }

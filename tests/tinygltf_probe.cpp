@@ -4,11 +4,8 @@
 #define TINYGLTF_NO_STB_IMAGE_WRITE
 #include "tinygltf_probe.hpp"
 
-#include <cstdlib>
 #include <cstring>
-
-#include <limits.h>
-#include <stdlib.h>
+#include <filesystem>
 
 #include <tiny_gltf.h>
 
@@ -22,11 +19,9 @@ struct Folder {
 };
 
 std::string canonical(const std::string& path) {
-  char* r = ::realpath(path.c_str(), nullptr);
-  if (!r) return {};
-  std::string out(r);
-  std::free(r);
-  return out;
+  std::error_code ec;
+  const std::filesystem::path p = std::filesystem::canonical(path, ec);
+  return ec ? std::string() : p.string();
 }
 // Symbolic links and ".." resolved: the file must lie in the asset's folder (or below).
 bool inside(const std::string& path, const Folder& f) {

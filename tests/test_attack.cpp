@@ -60,12 +60,7 @@ double reference_mean_edge(const wm::Mesh& m) {
   return s / double(edges.size());
 }
 
-wm::Mesh noisy_torus(int n, std::uint64_t seed) {
-  wm::Mesh m = wmtest::torus(n, n);
-  wmtest::Rng rng(seed);
-  for (double& x : m.positions) x += 0.01 * (rng.uniform() - 0.5);
-  return m;
-}
+using wmtest::noisy_torus;
 
 double dist(const wm::Mesh& m, std::size_t i, std::size_t j) {
   auto a = m.vertex(i), b = m.vertex(j);
@@ -175,8 +170,10 @@ TEST_CASE("attack: adjacency and mean edge length") {
   CHECK(adj.edge_faces[adj.offsets[0]] == 1);
   CHECK(adj.edge_faces[adj.offsets[0] + 1] == 1);
   CHECK(adj.edge_faces[adj.offsets[0] + 2] == 2);
-  for (const wm::Mesh& m : {wmtest::icosahedron(), noisy_torus(12, 1), wmtest::grid_patch(7)})
-    CHECK(wm::mean_edge_length(m) == doctest::Approx(reference_mean_edge(m)).epsilon(1e-14));
+  for (const wmtest::TestMesh& t : wmtest::test_meshes()) {  // every category
+    CAPTURE(t.name);
+    CHECK(wm::mean_edge_length(t.mesh) == doctest::Approx(reference_mean_edge(t.mesh)).epsilon(1e-14));
+  }
   wm::Mesh t = wmtest::torus(10, 10);
   wm::VertexAdjacency ta = wm::vertex_adjacency(t);
   for (std::size_t v = 0; v < t.num_vertices(); ++v) {

@@ -1,5 +1,7 @@
 #include "test_support.hpp"
 
+#include "wm/subdivide.hpp"
+
 #include <doctest/doctest.h>
 
 #include <sys/stat.h>
@@ -199,6 +201,89 @@ wm::Mesh lumpy_sphere(int levels) {
     p[2] = 0.7 * f * z;
   }
   return m;
+}
+
+
+wm::Mesh detailed(const wm::Mesh& base, int levels, double amplitude, std::uint64_t seed) {
+  wm::Mesh m = base;
+  Rng rng(seed);
+  for (int l = 0; l < levels; ++l) {
+    const std::size_t nv = m.num_vertices();
+    m = wm::subdivide_midpoint(m, 1);
+    for (std::size_t i = 3 * nv; i < m.positions.size(); ++i) m.positions[i] += amplitude * (2 * rng.uniform() - 1);
+    amplitude *= 0.5;
+  }
+  return m;
+}
+
+wm::Mesh noisy_torus(int n, std::uint64_t seed) {
+  wm::Mesh m = torus(n, n);
+  Rng rng(seed);
+  for (double& x : m.positions) x += 0.01 * (rng.uniform() - 0.5);
+  return m;
+}
+
+namespace {
+
+// Two icosahedra, the second moved by 3 along x.
+wm::Mesh two_icosahedra() {
+  wm::Mesh a = icosahedron(), m = a;
+  const auto n = static_cast<std::uint32_t>(a.num_vertices());
+  for (std::size_t v = 0; v < a.num_vertices(); ++v)
+    m.positions.insert(m.positions.end(), {a.positions[3 * v] + 3.0, a.positions[3 * v + 1], a.positions[3 * v + 2]});
+  for (std::uint32_t i : a.faces) m.faces.push_back(i + n);
+  return m;
+}
+
+// Three triangles on the edge 0-1 (a non-manifold edge).
+wm::Mesh fin() {
+  wm::Mesh m;
+  m.positions = {0, 0, 0, 1, 0, 0, 0.5, 1, 0, 0.5, -1, 0, 0.5, 0, 1};
+  m.faces = {0, 1, 2, 1, 0, 3, 0, 1, 4};
+  return m;
+}
+
+// A strip of four triangles and one more on three collinear vertices: a zero-area face.
+wm::Mesh sliver() {
+  wm::Mesh m;
+  m.positions = {0, 0, 0, 1, 0, 0, 2, 0, 0, 0, 1, 0, 1, 1, 0, 2, 1, 0};
+  m.faces = {0, 1, 4, 0, 4, 3, 1, 2, 5, 1, 5, 4, 0, 2, 1};
+  return m;
+}
+
+wm::Mesh quantized(wm::Mesh m) {
+  for (double& x : m.positions) x = std::round(x * 64.0) / 64.0;
+  return m;
+}
+
+std::vector<TestMesh> build_table() {
+  std::vector<TestMesh> t;
+  t.push_back({"icosahedron", kClosed, 0, icosahedron()});
+  t.push_back({"noisy torus 12x12", kClosed, 0, noisy_torus(12, 1)});
+  t.push_back({"grid patch 7", kBoundary, 0, grid_patch(7)});
+  t.push_back({"lumpy sphere 2", kClosed, 0, lumpy_sphere(2)});
+  t.push_back({"two icosahedra", kClosed | kMultiComponent, 0, two_icosahedra()});
+  t.push_back({"fin", kNonManifold | kBoundary, 0, fin()});
+  t.push_back({"sliver", kDegenerate | kBoundary, 0, sliver()});
+  t.push_back({"quantized icosahedron", kClosed | kQuantized, 0, quantized(icosahedron())});
+  t.push_back({"icosahedron J=4", kClosed | kSemiRegular, 4, detailed(icosahedron(), 4, 0.05, 1)});
+  t.push_back({"grid patch 3 J=3", kBoundary | kSemiRegular, 3, detailed(grid_patch(3), 3, 0.05, 2)});
+  t.push_back({"torus 8x6 J=2", kClosed | kSemiRegular, 2, detailed(torus(8, 6, 1.0, 0.4), 2, 0.03, 3)});
+  return t;
+}
+
+}  // namespace
+
+const std::vector<TestMesh>& test_meshes() {
+  static const std::vector<TestMesh> table = build_table();
+  return table;
+}
+
+std::vector<const TestMesh*> test_meshes(unsigned all_of, unsigned none_of) {
+  std::vector<const TestMesh*> out;
+  for (const TestMesh& m : test_meshes())
+    if ((m.categories & all_of) == all_of && (m.categories & none_of) == 0) out.push_back(&m);
+  return out;
 }
 
 }  // namespace wmtest

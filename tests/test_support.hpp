@@ -52,6 +52,36 @@ wm::Mesh shuffled(const wm::Mesh& m, Rng& rng, std::vector<std::uint32_t>* perm 
 // An asymmetric closed shape: an icosahedron split `levels` times, then displaced radially by a
 // smooth deterministic function (distinct PCA eigenvalues, non-zero skewness on every axis).
 wm::Mesh lumpy_sphere(int levels);
+// `levels` midpoint splits of `base` (wm::subdivide_midpoint), each level's new vertices moved by
+// up to ±amplitude (halved per level; Rng(seed)): a semi-regular mesh with detail at every level.
+wm::Mesh detailed(const wm::Mesh& base, int levels, double amplitude, std::uint64_t seed);
+// torus(n, n) with every coordinate moved by up to ±0.005 (Rng(seed)).
+wm::Mesh noisy_torus(int n, std::uint64_t seed);
+
+// ---- test meshes by category (geometry-central's load_test_meshes is the model) ---------------
+// Categories of a test mesh; a mesh has one or more. Tests that loop over meshes take them by
+// category from test_meshes(), so that a new mesh of a category reaches every such test.
+enum Category : unsigned {
+  kClosed = 1u << 0,          // every edge in two faces, consistently oriented
+  kBoundary = 1u << 1,        // manifold, with boundary edges
+  kNonManifold = 1u << 2,     // an edge in three faces
+  kMultiComponent = 1u << 3,  // more than one connected component
+  kDegenerate = 1u << 4,      // zero-area faces (collinear corners)
+  kQuantized = 1u << 5,       // coordinates on a coarse grid (multiples of 1/64)
+  kSemiRegular = 1u << 6,     // `levels` midpoint splits of a base mesh, with detail (detailed())
+};
+struct TestMesh {
+  std::string name;
+  unsigned categories = 0;  // Category bits
+  int levels = 0;           // J, the splits of a kSemiRegular mesh (0 otherwise)
+  wm::Mesh mesh;
+};
+// The table, built once, in a fixed order: icosahedron, noisy torus, grid patch, lumpy sphere,
+// two icosahedra, fin (non-manifold), sliver (degenerate), quantized icosahedron, then the
+// semi-regular icosahedron J=4, grid patch J=3 and torus J=2.
+const std::vector<TestMesh>& test_meshes();
+// The meshes that have every category of `all_of` and none of `none_of`, in table order.
+std::vector<const TestMesh*> test_meshes(unsigned all_of, unsigned none_of = 0);
 }  // namespace wmtest
 
 #include <map>

@@ -22,18 +22,7 @@ using wm::Hierarchy;
 using wm::Mesh;
 using U32 = std::uint32_t;
 
-// `levels` splits of `base` with random displacements of the new vertices.
-Mesh detailed(const Mesh& base, int levels, double amplitude, std::uint64_t seed) {
-  Mesh m = base;
-  wmtest::Rng rng(seed);
-  for (int l = 0; l < levels; ++l) {
-    const std::size_t nv = m.num_vertices();
-    m = wm::subdivide_midpoint(m, 1);
-    for (std::size_t i = 3 * nv; i < m.positions.size(); ++i) m.positions[i] += amplitude * (2 * rng.uniform() - 1);
-    amplitude *= 0.5;
-  }
-  return m;
-}
+using wmtest::detailed;
 
 double max_abs_diff(const std::vector<double>& a, const std::vector<double>& b) {
   REQUIRE(a.size() == b.size());
@@ -49,9 +38,11 @@ std::vector<std::array<double, 3>> sorted_points(const std::vector<double>& p) {
   return v;
 }
 
+// The semi-regular meshes of the test table (closed and with boundary, J = 2 to 4).
 std::vector<Mesh> test_meshes() {
-  return {detailed(wmtest::icosahedron(), 4, 0.05, 1), detailed(wmtest::grid_patch(3), 3, 0.05, 2),
-          detailed(wmtest::torus(8, 6, 1.0, 0.4), 2, 0.03, 3)};
+  std::vector<Mesh> out;
+  for (const wmtest::TestMesh* t : wmtest::test_meshes(wmtest::kSemiRegular)) out.push_back(t->mesh);
+  return out;
 }
 
 }  // namespace

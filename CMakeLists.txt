@@ -219,6 +219,14 @@ if(WM_BUILD_TESTS)
                    --except io/gltf/rewrite.cpp:rewrite_gltf --except io/ply.cpp:read_binary
                    --except io/wmc.cpp:read_wmc
                    ${CMAKE_CURRENT_SOURCE_DIR}/libwm ${CMAKE_CURRENT_SOURCE_DIR}/tools ${CMAKE_CURRENT_SOURCE_DIR}/bench)
+  # The benchmark script (bench/run.py, docs/benchmarks.md) in its quick form: every row runs and
+  # the table is well formed; no speed is asserted.
+  add_test(NAME "bench: bench/run.py --quick runs every row and writes a well-formed table"
+           COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/bench/run.py --quick --build ${CMAKE_CURRENT_BINARY_DIR}
+                   --cache ${CMAKE_CURRENT_BINARY_DIR}/bench-cache --data ${CMAKE_CURRENT_SOURCE_DIR}/../shared/data
+                   --output ${CMAKE_CURRENT_BINARY_DIR}/bench-quick.md)
+  set_tests_properties("bench: bench/run.py --quick runs every row and writes a well-formed table"
+                       PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS bench)
   wm_add_test(test_reference)
   add_dependencies(test_reference wm-embed wm-attack wm-detect)  # it runs the programs
   add_dependencies(test_attack wm-attack wm-normalize)  # they run the programs

@@ -4,6 +4,7 @@
 #   scripts/setup.sh --tests   also what the test suite uses: Node.js and the npm glTF tools
 #                              (package-lock.json), python3, and the experiments' packages
 #                              (pipelines/setup.sh), since the suite runs their quick form
+#   bench/setup.sh             the benchmark's reference programs (meshlabserver, Xvfb)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -23,6 +24,8 @@ if ((tests)); then
   # python3 (scripts/function_lengths.py); a one-node Slurm cluster on localhost for the cluster
   # pipeline's test (pipelines/slurm/, docs/cluster.md), started by the test itself.
   packages+=(python3 slurm-wlm munge)
+  # GNU time: the peak memory of each command in the benchmark script's quick test (bench/run.py).
+  packages+=(time)
   # The tools' tests: man pages rendered (man -l), bash and zsh completions run.
   packages+=(man-db groff-base zsh)
   # The fuzz targets of fuzz/ (docs/reliability.md): clang with libFuzzer's runtime.

@@ -309,134 +309,217 @@ struct PlyBinaryLayout : detail::SourceLayout {
   }
 };
 
-void read_binary(Document& doc, const Header& h, const Plan& plan) {
-  const std::uint8_t* d = doc.bytes.data();
-  const std::size_t size = doc.bytes.size();
-  const std::string& file = doc.name;
-  const bool big = h.encoding == Encoding::big;
-  Mesh& mesh = doc.mesh;
-  auto layout = std::make_shared<PlyBinaryLayout>();
-  layout->big = big;
-  layout->count = plan.nv;
-  const Element& ve = h.elements[static_cast<std::size_t>(plan.vertex)];
-  for (int k = 0; k < 3; ++k) layout->type[k] = ve.props[static_cast<std::size_t>(plan.coord[k])].type;
-  FaceSink sink{mesh.faces, {}, {}};
-  std::size_t pos = h.data;
+// One pass over the data of a binary PLY, element by element, in named steps.
+class BinaryReader {
+ public:
+  BinaryReader(Document& doc, const Header& h, const Plan& plan)
+      : doc_(doc), d_(doc.bytes.data()), size_(doc.bytes.size()), big_(h.encoding == Encoding::big), h_(h),
+        plan_(plan), sink_{doc.mesh.faces, {}, {}}, pos_(h.data), layout_(std::make_shared<PlyBinaryLayout>()) {
+    layout_->big = big_;
+    layout_->count = plan.nv;
+    const Element& ve = h.elements[static_cast<std::size_t>(plan.vertex)];
+    for (int k = 0; k < 3; ++k) layout_->type[k] = ve.props[static_cast<std::size_t>(plan.coord[k])].type;
+  }
 
-  auto truncated = [&](const Element& e, std::uint64_t i, std::size_t at) {
-    return InputError(file, item_place(e, i),
-                      "file ends inside element '" + e.name + "' (" + at_byte(at) + ", file has " +
-                          std::to_string(size) + " bytes)");
-  };
-
-  for (const Element& e : h.elements) {
-    const Role role = role_of(e);
-    const std::uint64_t min = e.min_bytes();
-    const std::size_t left = size - pos;
-    if (min > 0 && e.count > left / min) {
-      // Fail before allocating: the items cannot fit in what is left of the file.
-      const std::uint64_t first_missing = left / min;
-      throw InputError(file, item_place(e, first_missing),
-                       "truncated: element '" + e.name + "' announces " + std::to_string(e.count) + " items of at least " +
-                           std::to_string(min) + " bytes from " + at_byte(pos) + ", the file has " +
-                           std::to_string(size) + " bytes");
-    }
-    const bool fixed = e.fixed_size();
-    if (role == Role::vertex) {
-      mesh.positions.resize(3 * e.count);
-      if (fixed) {
-        std::uint64_t intra[3] = {0, 0, 0};
-        for (int k = 0; k < 3; ++k)
-          for (int j = 0; j < plan.coord[k]; ++j) intra[k] += size_of(e.props[static_cast<std::size_t>(j)].type);
-        layout->base = pos;
-        layout->stride = min;
-        for (int k = 0; k < 3; ++k) layout->intra[k] = intra[k];
-        for (std::size_t v = 0; v < e.count; ++v)
-          for (int k = 0; k < 3; ++k)
-            mesh.positions[3 * v + k] = load_number(d + pos + v * min + intra[k], layout->type[k], big);
-        pos += static_cast<std::size_t>(e.count * min);
+  void read() {
+    for (const Element& e : h_.elements) {
+      require_room(e);
+      const Role role = role_of(e);
+      if (role == Role::vertex) {
+        if (e.fixed_size()) read_fixed_vertices(e);
+        else read_varied_vertices(e);
+        require_finite_positions();
+      } else if (role == Role::other && e.fixed_size()) {
+        pos_ += static_cast<std::size_t>(e.count * e.min_bytes());
+      } else if (role == Role::face && is_plain_triangles(e)) {
+        read_plain_triangles(e);
       } else {
-        layout->offsets.resize(3 * e.count);
-        for (std::size_t v = 0; v < e.count; ++v)
-          for (std::size_t j = 0; j < e.props.size(); ++j) {
-            const Property& pr = e.props[j];
-            if (!pr.list) {
-              const std::size_t n = size_of(pr.type);
-              if (pos + n > size) throw truncated(e, v, pos);
-              for (int k = 0; k < 3; ++k)
-                if (plan.coord[k] == int(j)) {
-                  layout->offsets[3 * v + k] = pos;
-                  mesh.positions[3 * v + k] = load_number(d + pos, pr.type, big);
-                }
-              pos += n;
-            } else {
-              const std::size_t cs = size_of(pr.count_type), is = size_of(pr.type);
-              if (pos + cs > size) throw truncated(e, v, pos);
-              const long long n = load_int(d + pos, pr.count_type, big);
-              if (n < 0) throw InputError(file, item_place(e, v), "negative list length at " + at_byte(pos));
-              pos += cs;
-              if (static_cast<std::uint64_t>(n) > (size - pos) / is) throw truncated(e, v, pos);
-              pos += static_cast<std::size_t>(n) * is;
-            }
-          }
+        read_items(e, role);
       }
-      for (std::size_t i = 0; i < mesh.positions.size(); ++i)
-        if (!std::isfinite(mesh.positions[i]))
-          throw InputError(file, at_item("vertex", i / 3),
-                           std::string("coordinate ") + "xyz"[i % 3] + " is " +
-                               (std::isnan(mesh.positions[i]) ? "NaN" : "infinite") + " (" +
-                               at_byte(layout->offset(i / 3, int(i % 3))) + ")");
-      continue;
     }
-    if (role == Role::other && fixed) {
-      pos += static_cast<std::size_t>(e.count * min);
-      continue;
+    if (pos_ < size_)
+      doc_.warnings.push_back(doc_.name + ": " + std::to_string(size_ - pos_) +
+                              " bytes after the last PLY element ignored and kept");
+    doc_.layout = std::move(layout_);
+  }
+
+ private:
+  Document& doc_;
+  const std::uint8_t* d_;
+  std::size_t size_;
+  bool big_;
+  const Header& h_;
+  const Plan& plan_;
+  FaceSink sink_;
+  std::size_t pos_;
+  std::shared_ptr<PlyBinaryLayout> layout_;
+
+  InputError truncated(const Element& e, std::uint64_t i, std::size_t at) const {
+    return InputError(doc_.name, item_place(e, i),
+                      "file ends inside element '" + e.name + "' (" + at_byte(at) + ", file has " +
+                          std::to_string(size_) + " bytes)");
+  }
+
+  // Fail before allocating: the items must fit in what is left of the file.
+  void require_room(const Element& e) const {
+    const std::uint64_t min = e.min_bytes();
+    const std::size_t left = size_ - pos_;
+    if (min == 0 || e.count <= left / min) return;
+    throw InputError(doc_.name, item_place(e, left / min),
+                     "truncated: element '" + e.name + "' announces " + std::to_string(e.count) +
+                         " items of at least " + std::to_string(min) + " bytes from " + at_byte(pos_) +
+                         ", the file has " + std::to_string(size_) + " bytes");
+  }
+
+  // Fixed-size records: x, y, z at constant offsets; one loop per coordinate type.
+  void read_fixed_vertices(const Element& e) {
+    const std::uint64_t stride = e.min_bytes();
+    layout_->base = pos_;
+    layout_->stride = stride;
+    for (int k = 0; k < 3; ++k)
+      for (int j = 0; j < plan_.coord[k]; ++j) layout_->intra[k] += size_of(e.props[static_cast<std::size_t>(j)].type);
+    std::vector<double>& out = doc_.mesh.positions;
+    out.resize(3 * e.count);
+    for (int k = 0; k < 3; ++k) {
+      const std::uint8_t* src = d_ + pos_ + layout_->intra[k];
+      const Ty t = layout_->type[k];
+      if (t == Ty::f32 && !big_) {  // the common case (MeshLab, Blender): a float load per value
+        for (std::size_t v = 0; v < e.count; ++v, src += stride) {
+          float f;
+          std::memcpy(&f, src, 4);
+          out[3 * v + std::size_t(k)] = f;
+        }
+      } else {
+        for (std::size_t v = 0; v < e.count; ++v, src += stride) out[3 * v + std::size_t(k)] = load_number(src, t, big_);
+      }
     }
-    const int list = role == Role::other ? -1 : index_list(e, file);
-    if (role == Role::face) mesh.faces.reserve(mesh.faces.size() + 3 * e.count);
-    for (std::uint64_t i = 0; i < e.count; ++i) {
+    pos_ += static_cast<std::size_t>(e.count * stride);
+  }
+
+  // Records with lists: every property walked, the offsets of x, y, z kept per vertex.
+  void read_varied_vertices(const Element& e) {
+    doc_.mesh.positions.resize(3 * e.count);
+    layout_->offsets.resize(3 * e.count);
+    for (std::size_t v = 0; v < e.count; ++v)
       for (std::size_t j = 0; j < e.props.size(); ++j) {
         const Property& pr = e.props[j];
-        if (!pr.list) {
-          pos += size_of(pr.type);
-          if (pos > size) throw truncated(e, i, size);
+        if (pr.list) {
+          skip_list(e, pr, v);
           continue;
         }
-        const std::size_t cs = size_of(pr.count_type), is = size_of(pr.type);
-        if (pos + cs > size) throw truncated(e, i, pos);
-        const long long n = load_int(d + pos, pr.count_type, big);
-        if (n < 0) throw InputError(file, item_place(e, i), "negative list length at " + at_byte(pos));
-        pos += cs;
-        if (static_cast<std::uint64_t>(n) > (size - pos) / is) throw truncated(e, i, pos);
-        if (int(j) == list) {
-          sink.poly.clear();
-          for (long long k = 0; k < n; ++k, pos += is) {
-            const long long idx = load_int(d + pos, pr.type, big);
-            if (role == Role::strips && idx == -1) {
-              sink.poly.push_back(FaceSink::kRestart);
-              continue;
-            }
-            if (idx < 0 || static_cast<std::uint64_t>(idx) >= plan.nv)
-              throw InputError(file, item_place(e, i),
-                               "vertex index " + std::to_string(idx) + " is out of range (" +
-                                   std::to_string(plan.nv) + " vertices; " + at_byte(pos) + ")");
-            sink.poly.push_back(static_cast<std::uint32_t>(idx));
+        const std::size_t n = size_of(pr.type);
+        if (pos_ + n > size_) throw truncated(e, v, pos_);
+        for (int k = 0; k < 3; ++k)
+          if (plan_.coord[k] == int(j)) {
+            layout_->offsets[3 * v + std::size_t(k)] = pos_;
+            doc_.mesh.positions[3 * v + std::size_t(k)] = load_number(d_ + pos_, pr.type, big_);
           }
-          if (role == Role::face) {
-            if (const char* err = sink.polygon()) throw InputError(file, item_place(e, i), err);
-          } else {
-            sink.strip();
-          }
-        } else {
-          pos += static_cast<std::size_t>(n) * is;
-        }
+        pos_ += n;
       }
+  }
+
+  void require_finite_positions() const {
+    const std::vector<double>& p = doc_.mesh.positions;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (!std::isfinite(p[i]))
+        throw InputError(doc_.name, at_item("vertex", i / 3),
+                         std::string("coordinate ") + "xyz"[i % 3] + " is " + (std::isnan(p[i]) ? "NaN" : "infinite") +
+                             " (" + at_byte(layout_->offset(i / 3, int(i % 3))) + ")");
+  }
+
+  // The count of the list at pos_, checked against the bytes left; pos_ moves past the count.
+  std::size_t list_length(const Element& e, const Property& pr, std::uint64_t i) {
+    const std::size_t cs = size_of(pr.count_type), is = size_of(pr.type);
+    if (pos_ + cs > size_) throw truncated(e, i, pos_);
+    const long long n = load_int(d_ + pos_, pr.count_type, big_);
+    if (n < 0) throw InputError(doc_.name, item_place(e, i), "negative list length at " + at_byte(pos_));
+    pos_ += cs;
+    if (static_cast<std::uint64_t>(n) > (size_ - pos_) / is) throw truncated(e, i, pos_);
+    return static_cast<std::size_t>(n);
+  }
+
+  void skip_list(const Element& e, const Property& pr, std::uint64_t i) {
+    const std::size_t n = list_length(e, pr, i);
+    pos_ += n * size_of(pr.type);
+  }
+
+  InputError index_out_of_range(const Element& e, std::uint64_t i, long long idx, std::size_t at) const {
+    return InputError(doc_.name, item_place(e, i),
+                      "vertex index " + std::to_string(idx) + " is out of range (" + std::to_string(plan_.nv) +
+                          " vertices; " + at_byte(at) + ")");
+  }
+
+  // A face element of one property, `list uchar int|uint vertex_indices`, little endian.
+  bool is_plain_triangles(const Element& e) const {
+    if (big_ || e.props.size() != 1) return false;
+    const Property& pr = e.props[0];
+    return pr.list && pr.count_type == Ty::u8 && (pr.type == Ty::i32 || pr.type == Ty::u32);
+  }
+
+  // The plain face element read 13 bytes per triangle; any other polygon goes the general way.
+  void read_plain_triangles(const Element& e) {
+    std::vector<std::uint32_t>& faces = doc_.mesh.faces;
+    faces.reserve(faces.size() + 3 * e.count);
+    const bool is_signed = e.props[0].type == Ty::i32;
+    for (std::uint64_t i = 0; i < e.count; ++i) {
+      if (pos_ + 13 > size_ || d_[pos_] != 3) {
+        read_face_item(e, i, 0, Role::face);
+        continue;
+      }
+      std::uint32_t t[3];
+      std::memcpy(t, d_ + pos_ + 1, 12);
+      for (int k = 0; k < 3; ++k)
+        if ((is_signed && std::int32_t(t[k]) < 0) || t[k] >= plan_.nv)
+          throw index_out_of_range(e, i, is_signed ? std::int32_t(t[k]) : (long long)t[k], pos_ + 1 + 4 * std::size_t(k));
+      if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2])
+        throw InputError(doc_.name, item_place(e, i), "degenerate face (a vertex is repeated)");
+      faces.insert(faces.end(), t, t + 3);
+      pos_ += 13;
     }
   }
-  if (pos < size)
-    doc.warnings.push_back(file + ": " + std::to_string(size - pos) + " bytes after the last PLY element ignored and kept");
-  doc.layout = std::move(layout);
-}
+
+  // The index list of face or strip item i at pos_, into the mesh's faces.
+  void read_face_item(const Element& e, std::uint64_t i, std::size_t j, Role role) {
+    const Property& pr = e.props[j];
+    const std::size_t n = list_length(e, pr, i), is = size_of(pr.type);
+    sink_.poly.clear();
+    for (std::size_t k = 0; k < n; ++k, pos_ += is) {
+      const long long idx = load_int(d_ + pos_, pr.type, big_);
+      if (role == Role::strips && idx == -1) {
+        sink_.poly.push_back(FaceSink::kRestart);
+        continue;
+      }
+      if (idx < 0 || static_cast<std::uint64_t>(idx) >= plan_.nv) throw index_out_of_range(e, i, idx, pos_);
+      sink_.poly.push_back(static_cast<std::uint32_t>(idx));
+    }
+    if (role == Role::strips) {
+      sink_.strip();
+    } else if (const char* err = sink_.polygon()) {
+      throw InputError(doc_.name, item_place(e, i), err);
+    }
+  }
+
+  // Items of any element with lists: the index list of a face or strip element is read, every
+  // other property skipped.
+  void read_items(const Element& e, Role role) {
+    const int list = role == Role::other ? -1 : index_list(e, doc_.name);
+    if (role == Role::face) doc_.mesh.faces.reserve(doc_.mesh.faces.size() + 3 * e.count);
+    for (std::uint64_t i = 0; i < e.count; ++i)
+      for (std::size_t j = 0; j < e.props.size(); ++j) {
+        const Property& pr = e.props[j];
+        if (int(j) == list) {
+          read_face_item(e, i, j, role);
+        } else if (pr.list) {
+          skip_list(e, pr, i);
+        } else {
+          pos_ += size_of(pr.type);
+          if (pos_ > size_) throw truncated(e, i, size_);
+        }
+      }
+  }
+};
+
+void read_binary(Document& doc, const Header& h, const Plan& plan) { BinaryReader(doc, h, plan).read(); }
 
 // ---- ascii --------------------------------------------------------------------------------
 

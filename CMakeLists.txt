@@ -216,8 +216,7 @@ if(WM_BUILD_TESTS)
   add_test(NAME "structure: no function over 120 lines"
            COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/function_lengths.py --max 120
                    # still to be split (issue 15): every other function is within the limit
-                   --except io/gltf/rewrite.cpp:rewrite_gltf --except io/ply.cpp:read_binary
-                   --except io/wmc.cpp:read_wmc
+                   --except io/gltf/rewrite.cpp:rewrite_gltf
                    ${CMAKE_CURRENT_SOURCE_DIR}/libwm ${CMAKE_CURRENT_SOURCE_DIR}/tools ${CMAKE_CURRENT_SOURCE_DIR}/bench)
   # The benchmark script (bench/run.py, docs/benchmarks.md) in its quick form: every row runs and
   # the table is well formed; no speed is asserted.

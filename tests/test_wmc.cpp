@@ -2,7 +2,10 @@
 // golden stream, and one test per class of corrupt stream.
 #include <doctest/doctest.h>
 
+#include <cmath>
 #include <cstring>
+#include <fstream>
+#include <iterator>
 
 #include "test_support.hpp"
 #include "wm/document.hpp"
@@ -69,10 +72,44 @@ TEST_CASE("wmc: round trip keeps source, positions and pose exactly, bytes are d
   CHECK(wm::positions_in_source_pose(r) == s.source.mesh.positions);
 }
 
-TEST_CASE("wmc: golden stream (format version 1 must never change silently)") {
+TEST_CASE("wmc: golden stream (format version 2 must never change silently)") {
   auto bytes = wm::write_wmc(stream_of(kTriangleObj, false));
-  CHECK(bytes.size() == 309);
-  CHECK(fnv1a(bytes) == 8355453333061713016ull);
+  CHECK(bytes.size() == 190);
+  CHECK(fnv1a(bytes) == 7438766419852298966ull);
+}
+
+TEST_CASE("wmc: a version-1 stream of wm 0.1.0 reads; written again as version 2 it is smaller and the same stream") {
+  std::ifstream f(std::string(WM_SOURCE_DIR) + "/tests/golden/marked.wmc", std::ios::binary);
+  const std::vector<std::uint8_t> v1((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  REQUIRE(v1.size() > 16);
+  REQUIRE(v1[8] == 1);
+  const wm::Stream a = wm::read_wmc(v1, "marked.wmc");
+  REQUIRE(a.hierarchy.has_value());
+  REQUIRE(a.mark.has_value());
+  const std::vector<std::uint8_t> v2 = wm::write_wmc(a);
+  CHECK(v2[8] == 2);
+  CHECK(v2.size() < v1.size());
+  const wm::Stream b = wm::read_wmc(v2, "marked.wmc");
+  CHECK(b.source.bytes == a.source.bytes);
+  CHECK(b.positions == a.positions);
+  CHECK(b.wavelets.levels == a.wavelets.levels);
+  CHECK(b.pose->component == a.pose->component);
+  CHECK(b.mark->level == a.mark->level);
+  CHECK(b.mark->gamma == a.mark->gamma);
+  CHECK(wm::write_wmc(b) == v2);
+}
+
+TEST_CASE("wmc: version 2 stores positions only when they are not the (posed) source's, and always reads them back") {
+  wm::Stream plain = stream_of(kTriangleObj, false), posed = stream_of(kTriangleObj, true);
+  wm::Stream moved = posed;
+  moved.positions[4] = std::nextafter(moved.positions[4], 10.0);  // one ulp: no longer recomputable
+  const auto bp = wm::write_wmc(plain), bq = wm::write_wmc(posed), bm = wm::write_wmc(moved);
+  CHECK(bq.size() < bm.size());  // the posed positions are recomputed, not stored
+  CHECK(bm.size() - bq.size() >= 9 * sizeof(double));
+  CHECK(wm::read_wmc(bp, "p.wmc").positions == plain.positions);
+  CHECK(wm::read_wmc(bq, "q.wmc").positions == posed.positions);
+  CHECK(wm::read_wmc(bm, "m.wmc").positions == moved.positions);
+  CHECK(wm::write_wmc(wm::read_wmc(bm, "m.wmc")) == bm);
 }
 
 TEST_CASE("wmc: wrong magic") {
@@ -83,8 +120,8 @@ TEST_CASE("wmc: wrong magic") {
 
 TEST_CASE("wmc: a newer version is refused with a message to upgrade") {
   auto b = wm::write_wmc(stream_of(kTriangleObj, false));
-  b[8] = 2;
-  CHECK(error_of(b).find("stream version 2 is newer than this wm reads (1)") != std::string::npos);
+  b[8] = 3;
+  CHECK(error_of(b).find("stream version 3 is newer than this wm reads (2)") != std::string::npos);
 }
 
 TEST_CASE("wmc: a flipped payload byte fails the section checksum") {

@@ -5,10 +5,13 @@
 
 #include <cmath>
 #include <cstring>
+#include <optional>
 #include <set>
 
 #include "wm/error.hpp"
 #include "io/wmc_io.hpp"
+#include "wm/normalize.hpp"
+#include "wm/wavelet.hpp"
 
 namespace wm {
 
@@ -59,11 +62,47 @@ std::vector<std::uint8_t> encode_source(const Document& d) {
   return std::move(w.bytes);
 }
 
-std::vector<std::uint8_t> encode_mesh(const Stream& s) {
+// MESH (version 2): how the positions come back, then the positions only when they cannot be
+// recomputed. Faces and the welded map are the re-parsed source's, never stored.
+constexpr std::uint8_t kPositionsOfSource = 0;   // the source document's welded positions
+constexpr std::uint8_t kPositionsPosed = 1;      // the POSE applied to those
+constexpr std::uint8_t kPositionsStored = 2;     // stored
+constexpr std::uint8_t kPositionsSynthesized = 3;  // synthesized from a level (u32) over the reference
+
+// COEF (version 2), per level: the reference's lazy analysis, or stored.
+constexpr std::uint8_t kLevelAnalysed = 0;
+constexpr std::uint8_t kLevelStored = 1;
+
+// The reference geometry a version-2 stream recomputes from: the source's positions, posed when
+// the stream has a POSE.
+std::vector<double> reference_positions(const Stream& s) {
+  return s.pose ? apply_pose(*s.pose, s.source.mesh.positions) : s.source.mesh.positions;
+}
+
+std::vector<double> synthesized_from(const Stream& s, std::vector<double> positions, int level) {
+  synthesize_lazy(*s.hierarchy, s.wavelets, positions, level);
+  return positions;
+}
+
+// Every kind other than "stored" is written only when the reader's recomputation gives back
+// exactly these values (the writer recomputes and compares bit for bit).
+std::vector<std::uint8_t> encode_mesh(const Stream& s, const std::vector<double>& reference) {
   detail::ByteWriter w;
-  w.array(s.positions);
-  w.array(s.source.mesh.faces);
-  w.array(s.source.welded_of_source);
+  if (s.positions == s.source.mesh.positions) {
+    w.u8(kPositionsOfSource);
+  } else if (s.pose && s.positions == reference) {
+    w.u8(kPositionsPosed);
+  } else {
+    // A marked stream: its geometry synthesized from the marked level (the embedder's order).
+    const int from = s.mark && s.hierarchy ? s.mark->level : -1;
+    if (from >= 0 && synthesized_from(s, reference, from) == s.positions) {
+      w.u8(kPositionsSynthesized);
+      w.u32(std::uint32_t(from));
+    } else {
+      w.u8(kPositionsStored);
+      w.array(s.positions);
+    }
+  }
   return std::move(w.bytes);
 }
 
@@ -166,10 +205,16 @@ Hierarchy decode_hierarchy(detail::ByteReader& r, std::size_t nv) {
   return h;
 }
 
-std::vector<std::uint8_t> encode_wavelets(const Wavelets& wv) {
+std::vector<std::uint8_t> encode_wavelets(const Stream& s, const std::vector<double>& reference) {
   detail::ByteWriter w;
+  const Wavelets& wv = s.wavelets;
   w.u64(wv.levels.size());
-  for (const auto& l : wv.levels) w.array(l);
+  const Wavelets analysed = analyze_lazy(*s.hierarchy, reference);
+  for (std::size_t l = 0; l < wv.levels.size(); ++l) {
+    const bool same = l < analysed.levels.size() && analysed.levels[l] == wv.levels[l];
+    w.u8(same ? kLevelAnalysed : kLevelStored);
+    if (!same) w.array(wv.levels[l]);
+  }
   return std::move(w.bytes);
 }
 
@@ -231,18 +276,30 @@ std::vector<std::uint8_t> write_wmc(const Stream& s) {
   h.u32(0);
   out.insert(out.end(), h.bytes.begin(), h.bytes.end());
   put_section(out, "SRC ", encode_source(s.source));
-  put_section(out, "MESH", encode_mesh(s));
+  const std::vector<double> reference = reference_positions(s);
+  put_section(out, "MESH", encode_mesh(s, reference));
   if (s.pose) put_section(out, "POSE", encode_pose(*s.pose));
   if (s.hierarchy) {
     put_section(out, "HIER", encode_hierarchy(*s.hierarchy));
-    put_section(out, "COEF", encode_wavelets(s.wavelets));
+    put_section(out, "COEF", encode_wavelets(s, reference));
   }
   if (s.mark) put_section(out, "MARK", encode_mark(*s.mark));
   put_section(out, "END ", {});
   return out;
 }
 
-Stream read_wmc(const std::vector<std::uint8_t>& b, const std::string& name) {
+namespace {
+
+// What the walk over the sections found; decoded after it, in dependency order (the source
+// document first: MESH, POSE and HIER are checked against its vertex count).
+struct Sections {
+  std::uint32_t version = 0;
+  Stream s;
+  bool have_src = false, ended = false;
+  std::optional<detail::ByteReader> mesh, pose, hier, coef;
+};
+
+std::uint32_t read_header(const std::vector<std::uint8_t>& b, const std::string& name) {
   if (!little_endian()) throw Error(name, "", "the .wmc reader needs a little-endian host");
   if (b.size() < 8 || std::memcmp(b.data(), kMagic, 8) != 0) throw InputError(name, "byte 0", "not a .wmc stream (wrong magic)");
   if (b.size() < kHeader) throw InputError(name, "byte 8", "truncated .wmc header");
@@ -254,118 +311,183 @@ Stream read_wmc(const std::vector<std::uint8_t>& b, const std::string& name) {
                                          std::to_string(kWmcVersion) + "); upgrade wm");
   if (version == 0) throw InputError(name, "byte 8", "invalid stream version 0");
   if (flags != 0) throw InputError(name, "byte 12", "unknown header flags");
+  return version;
+}
 
-  Stream s;
-  bool have_src = false, have_mesh = false, ended = false;
-  std::vector<double> positions;
-  std::vector<std::uint32_t> faces, map;
-  // POSE and HIER are decoded after MESH, whose vertex count they are checked against.
-  std::optional<detail::ByteReader> pose_reader, hier_reader;
-  bool have_coef = false;
-  std::set<std::string> seen;
-  std::size_t pos = kHeader;
-  while (!ended) {
-    if (b.size() - pos < 12) throw InputError(name, at_byte(pos), "truncated stream: section header missing (no END section)");
-    char tag[5] = {0, 0, 0, 0, 0};
-    std::memcpy(tag, b.data() + pos, 4);
-    std::uint64_t len;
-    std::memcpy(&len, b.data() + pos + 4, 8);
-    std::string place = std::string("section ") + tag;
-    if (len > b.size() - pos - 12 || b.size() - pos - 12 - len < kSum)
-      throw InputError(name, at_byte(pos), "truncated stream: " + place + " claims " + std::to_string(len) + " bytes");
-    std::uint8_t sum[kSum];
-    checksum(b.data() + pos, 12 + len, sum);
-    if (std::memcmp(sum, b.data() + pos + 12 + len, kSum) != 0)
-      throw InputError(name, at_byte(pos), "checksum mismatch in " + place + " (corrupt stream)");
-    const std::uint8_t* payload = b.data() + pos + 12;
-    detail::ByteReader r(payload, len, name, place, pos + 12);
-    std::string t(tag);
-    if (!seen.insert(t).second) throw InputError(name, at_byte(pos), place + " appears twice");
-    if (t == "SRC ") {
-      Format f = format_from_name(r.str());
-      if (!is_mesh_format(f)) r.fail("unknown source format");
-      s.source.format = f;
-      s.source.name = r.str();
-      s.source.bytes = r.blob();
-      std::uint64_t nres = r.u64();
-      for (std::uint64_t i = 0; i < nres; ++i) {
-        Resource res;
-        res.uri = r.str();
-        res.bytes = r.blob();
-        s.source.resources.push_back(std::move(res));
-      }
-      have_src = true;
-    } else if (t == "MESH") {
-      positions = r.array<double>();
-      faces = r.array<std::uint32_t>();
-      map = r.array<std::uint32_t>();
-      have_mesh = true;
-    } else if (t == "POSE") {
-      pose_reader.emplace(payload, len, name, place, pos + 12);
-    } else if (t == "HIER") {
-      hier_reader.emplace(payload, len, name, place, pos + 12);
-    } else if (t == "COEF") {
-      std::uint64_t nl = r.u64();
-      if (nl > 64) r.fail("implausible level count " + std::to_string(nl));
-      for (std::uint64_t i = 0; i < nl; ++i) s.wavelets.levels.push_back(r.array<double>());
-      have_coef = true;
-    } else if (t == "MARK") {
-      MarkRecord m;
-      m.level = r.pod<std::int32_t>();
-      m.gamma = r.f64();
-      m.n_theta = r.u32();
-      m.n_phi = r.u32();
-      m.pole_band_deg = r.f64();
-      m.coefficients_marked = r.u64();
-      if (!(m.gamma >= 0 && std::isfinite(m.gamma)) || m.n_theta == 0 || m.n_phi == 0 || !(m.pole_band_deg >= 0 && m.pole_band_deg < 90))
-        r.fail("invalid marking parameters");
-      s.mark = m;
-    } else if (t == "END ") {
-      ended = true;
-    } else {
-      throw InputError(name, at_byte(pos), "unknown " + place);
-    }
-    if (t != "POSE" && t != "HIER" && !r.done()) r.fail("unexpected bytes at the end of the section");
-    pos += 12 + len + kSum;
+void decode_source(detail::ByteReader& r, Document& src) {
+  Format f = format_from_name(r.str());
+  if (!is_mesh_format(f)) r.fail("unknown source format");
+  src.format = f;
+  src.name = r.str();
+  src.bytes = r.blob();
+  // A braced list is evaluated left to right: the URI, then the bytes.
+  for (std::uint64_t i = 0, n = r.u64(); i < n; ++i) src.resources.push_back(Resource{r.str(), r.blob()});
+}
+
+MarkRecord decode_mark(detail::ByteReader& r) {
+  MarkRecord m;
+  m.level = r.pod<std::int32_t>();
+  m.gamma = r.f64();
+  m.n_theta = r.u32();
+  m.n_phi = r.u32();
+  m.pole_band_deg = r.f64();
+  m.coefficients_marked = r.u64();
+  if (!(m.gamma >= 0 && std::isfinite(m.gamma)) || m.n_theta == 0 || m.n_phi == 0 || !(m.pole_band_deg >= 0 && m.pole_band_deg < 90))
+    r.fail("invalid marking parameters");
+  return m;
+}
+
+// One section at `pos`: its length and checksum checked, its payload decoded or kept for later.
+// Returns the offset of the next section.
+std::size_t read_section(const std::vector<std::uint8_t>& b, std::size_t pos, const std::string& name,
+                         std::set<std::string>& seen, Sections& out) {
+  if (b.size() - pos < 12) throw InputError(name, at_byte(pos), "truncated stream: section header missing (no END section)");
+  char tag[5] = {0, 0, 0, 0, 0};
+  std::memcpy(tag, b.data() + pos, 4);
+  std::uint64_t len;
+  std::memcpy(&len, b.data() + pos + 4, 8);
+  const std::string place = std::string("section ") + tag;
+  if (len > b.size() - pos - 12 || b.size() - pos - 12 - len < kSum)
+    throw InputError(name, at_byte(pos), "truncated stream: " + place + " claims " + std::to_string(len) + " bytes");
+  std::uint8_t sum[kSum];
+  checksum(b.data() + pos, 12 + len, sum);
+  if (std::memcmp(sum, b.data() + pos + 12 + len, kSum) != 0)
+    throw InputError(name, at_byte(pos), "checksum mismatch in " + place + " (corrupt stream)");
+  const std::uint8_t* payload = b.data() + pos + 12;
+  detail::ByteReader r(payload, len, name, place, pos + 12);
+  const std::string t(tag);
+  if (!seen.insert(t).second) throw InputError(name, at_byte(pos), place + " appears twice");
+  auto later = [&](std::optional<detail::ByteReader>& slot) { slot.emplace(payload, len, name, place, pos + 12); };
+  if (t == "SRC ") {
+    decode_source(r, out.s.source);
+    out.have_src = true;
+  } else if (t == "MESH") {
+    later(out.mesh);
+  } else if (t == "POSE") {
+    later(out.pose);
+  } else if (t == "HIER") {
+    later(out.hier);
+  } else if (t == "COEF") {
+    later(out.coef);
+  } else if (t == "MARK") {
+    out.s.mark = decode_mark(r);
+  } else if (t == "END ") {
+    out.ended = true;
+  } else {
+    throw InputError(name, at_byte(pos), "unknown " + place);
   }
-  if (pos != b.size()) throw InputError(name, at_byte(pos), "unexpected data after the END section");
-  if (!have_src || !have_mesh) throw InputError(name, "", std::string("stream lacks its ") + (have_src ? "MESH" : "SRC") + " section");
+  if ((t == "SRC " || t == "MARK" || t == "END ") && !r.done()) r.fail("unexpected bytes at the end of the section");
+  return pos + 12 + len + kSum;
+}
 
-  // Re-parse the source document: it gives the format-private layout the writers need, and it
-  // must agree with the MESH section.
+void section_done(detail::ByteReader& r) {
+  if (!r.done()) r.fail("unexpected bytes at the end of the section");
+}
+
+// The source document parsed again: it gives the format-private layout the writers need.
+void reparse_source(Stream& s) {
   std::vector<Resource> resources = std::move(s.source.resources);
-  Document doc = read_document(std::move(s.source.bytes), s.source.name, ReadOptions{}, std::move(resources));
-  if (doc.format != s.source.format || doc.mesh.faces != faces || doc.welded_of_source != map ||
-      positions.size() != doc.mesh.positions.size())
-    throw InputError(name, "section MESH", "mesh does not match the source document");
-  s.source = std::move(doc);
-  s.positions = std::move(positions);
+  s.source = read_document(std::move(s.source.bytes), s.source.name, ReadOptions{}, std::move(resources));
+}
+
+// MESH: version 1 stores positions, faces and map (which must agree with the source); version 2
+// says how the positions come back (docs/wmc-format.md). After COEF: a synthesized kind needs it.
+void decode_mesh(detail::ByteReader& r, std::uint32_t version, Stream& s, const std::vector<double>& reference,
+                 const std::string& name) {
+  const Document& doc = s.source;
+  if (version == 1) {
+    s.positions = r.array<double>();
+    const std::vector<std::uint32_t> faces = r.array<std::uint32_t>(), map = r.array<std::uint32_t>();
+    if (doc.mesh.faces != faces || doc.welded_of_source != map || s.positions.size() != doc.mesh.positions.size())
+      throw InputError(name, "section MESH", "mesh does not match the source document");
+  } else {
+    const std::uint8_t kind = r.u8();
+    if (kind == kPositionsOfSource) {
+      s.positions = doc.mesh.positions;
+    } else if (kind == kPositionsPosed) {
+      if (!s.pose) r.fail("posed positions without a POSE section");
+      s.positions = reference;
+    } else if (kind == kPositionsSynthesized) {
+      const std::uint32_t from = r.u32();
+      if (!s.hierarchy || from >= std::uint32_t(s.hierarchy->depth())) r.fail("synthesized from a level that does not exist");
+      s.positions = synthesized_from(s, reference, int(from));
+    } else if (kind == kPositionsStored) {
+      s.positions = r.array<double>();
+      if (s.positions.size() != doc.mesh.positions.size())
+        throw InputError(name, "section MESH", "mesh does not match the source document");
+    } else {
+      r.fail("unknown positions kind " + std::to_string(kind));
+    }
+  }
+  section_done(r);
   for (std::size_t i = 0; i < s.positions.size(); ++i)
     if (!std::isfinite(s.positions[i]))
       throw InputError(name, "section MESH", "vertex " + std::to_string(i / 3) + " has a non-finite coordinate");
-  if (pose_reader) {
-    s.pose = decode_pose(*pose_reader, s.source.mesh.num_vertices());
-    if (!pose_reader->done()) pose_reader->fail("unexpected bytes at the end of the section");
-  }
-  if (bool(hier_reader) != have_coef) throw InputError(name, "", "HIER and COEF sections must come together");
-  if (hier_reader) {
-    s.hierarchy = decode_hierarchy(*hier_reader, s.source.mesh.num_vertices());
-    if (!hier_reader->done()) hier_reader->fail("unexpected bytes at the end of the section");
-    validate_hierarchy(*s.hierarchy, name);
-    if (s.wavelets.levels.size() != s.hierarchy->levels.size())
-      throw InputError(name, "section COEF", "coefficients for " + std::to_string(s.wavelets.levels.size()) +
-                                                 " levels, hierarchy has " + std::to_string(s.hierarchy->levels.size()));
-    for (std::size_t l = 0; l < s.wavelets.levels.size(); ++l) {
-      if (s.wavelets.levels[l].size() != 3 * s.hierarchy->levels[l].num_odd())
-        throw InputError(name, "section COEF", "level " + std::to_string(l) + " has the wrong number of coefficients");
-      for (double x : s.wavelets.levels[l])
-        if (!std::isfinite(x)) throw InputError(name, "section COEF", "level " + std::to_string(l) + " has a non-finite coefficient");
+}
+
+// COEF after HIER: every level stored (version 1), or per level stored or analysed again from
+// the reference geometry (version 2).
+void decode_coefficients(detail::ByteReader& r, std::uint32_t version, Stream& s, const std::vector<double>& reference,
+                         const std::string& name) {
+  const std::uint64_t nl = r.u64();
+  if (nl > 64) r.fail("implausible level count " + std::to_string(nl));
+  if (nl != s.hierarchy->levels.size())
+    throw InputError(name, "section COEF", "coefficients for " + std::to_string(nl) + " levels, hierarchy has " +
+                                               std::to_string(s.hierarchy->levels.size()));
+  std::optional<Wavelets> analysed;
+  for (std::uint64_t l = 0; l < nl; ++l) {
+    const std::uint8_t kind = version == 1 ? kLevelStored : r.u8();
+    if (kind == kLevelStored) {
+      s.wavelets.levels.push_back(r.array<double>());
+      continue;
     }
+    if (kind != kLevelAnalysed) r.fail("unknown coefficients kind " + std::to_string(kind));
+    if (!analysed) analysed = analyze_lazy(*s.hierarchy, reference);
+    s.wavelets.levels.push_back(analysed->levels[l]);
   }
+  section_done(r);
+  for (std::size_t l = 0; l < s.wavelets.levels.size(); ++l) {
+    if (s.wavelets.levels[l].size() != 3 * s.hierarchy->levels[l].num_odd())
+      throw InputError(name, "section COEF", "level " + std::to_string(l) + " has the wrong number of coefficients");
+    for (double x : s.wavelets.levels[l])
+      if (!std::isfinite(x)) throw InputError(name, "section COEF", "level " + std::to_string(l) + " has a non-finite coefficient");
+  }
+}
+
+}  // namespace
+
+Stream read_wmc(const std::vector<std::uint8_t>& b, const std::string& name) {
+  // 1. Header and sections, each checked against its checksum.
+  Sections in;
+  in.version = read_header(b, name);
+  std::set<std::string> seen;
+  std::size_t pos = kHeader;
+  while (!in.ended) pos = read_section(b, pos, name, seen, in);
+  if (pos != b.size()) throw InputError(name, at_byte(pos), "unexpected data after the END section");
+  if (!in.have_src || !in.mesh)
+    throw InputError(name, "", std::string("stream lacks its ") + (in.have_src ? "MESH" : "SRC") + " section");
+  // 2. The source, then what depends on it: the pose, the hierarchy, the coefficients, the positions.
+  Stream& s = in.s;
+  reparse_source(s);
+  const std::size_t nv = s.source.mesh.num_vertices();
+  if (in.pose) {
+    s.pose = decode_pose(*in.pose, nv);
+    section_done(*in.pose);
+  }
+  if (bool(in.hier) != bool(in.coef)) throw InputError(name, "", "HIER and COEF sections must come together");
+  const std::vector<double> reference = in.version == 1 ? std::vector<double>{} : reference_positions(s);
+  if (in.hier) {
+    s.hierarchy = decode_hierarchy(*in.hier, nv);
+    section_done(*in.hier);
+    validate_hierarchy(*s.hierarchy, name);
+    decode_coefficients(*in.coef, in.version, s, reference, name);
+  }
+  decode_mesh(*in.mesh, in.version, s, reference, name);
+  // 3. The mark needs its level.
   if (s.mark && !s.hierarchy) throw InputError(name, "section MARK", "a marked stream needs its HIER and COEF sections");
   if (s.mark && (s.mark->level < 0 || s.mark->level >= s.hierarchy->depth()))
     throw InputError(name, "section MARK", "marked level " + std::to_string(s.mark->level) + " does not exist");
-  return s;
+  return std::move(s);
 }
 
 std::vector<double> positions_in_source_pose(const Stream& s) {

@@ -604,6 +604,33 @@ TEST_CASE("relaxed recovery of cropped meshes: zero mislabels, coverage per leve
   }
 }
 
+TEST_CASE("parallel topology: the same hierarchy and the same first defect for 1 and 2 threads") {
+  // 20,480 faces, 10,242 vertices: several blocks of 4096 vertices, in a shuffled order.
+  wmtest::Rng rng(5);
+  const Mesh m = wmtest::shuffled(wmtest::lumpy_sphere(5), rng);
+  auto recover = [](const Mesh& mesh, int threads) {
+    wm::ThreadLimit limit(threads);
+    return wm::recover_hierarchy(mesh);
+  };
+  const Hierarchy one = recover(m, 1), two = recover(m, 2);
+  REQUIRE(one.depth() == 5);
+  REQUIRE(two.depth() == one.depth());
+  for (int l = 0; l < one.depth(); ++l) {
+    CHECK(two.levels[std::size_t(l)].odd == one.levels[std::size_t(l)].odd);
+    CHECK(two.levels[std::size_t(l)].parents == one.levels[std::size_t(l)].parents);
+    CHECK(two.levels[std::size_t(l)].faces == one.levels[std::size_t(l)].faces);
+  }
+  CHECK(two.stop_reason == one.stop_reason);
+  // Two defects far apart in vertex order: every thread count names the first one.
+  Mesh bad = m;
+  for (std::size_t f : {std::size_t(17), m.num_faces() - 5})
+    bad.faces.insert(bad.faces.end(), bad.faces.begin() + std::ptrdiff_t(3 * f), bad.faces.begin() + std::ptrdiff_t(3 * f + 3));
+  const Hierarchy b1 = recover(bad, 1), b2 = recover(bad, 2);
+  CHECK(b1.failed);
+  CHECK(b1.stop_reason.find("(non-manifold)") != std::string::npos);
+  CHECK(b2.stop_reason == b1.stop_reason);
+}
+
 TEST_CASE("speed: recovery + analysis + synthesis of a ~1M-face mesh") {
   // Base: an icosahedron split 3 times (1280 faces), perturbed; 5 more splits: 1,310,720 faces.
   Known base = build_known(wmtest::icosahedron(), 3, 0.05, 0.5, 71);

@@ -9,10 +9,12 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cstdio>
 #include <limits>
 #include <numeric>
 
+#include "core/parallel.hpp"
 #include "wm/error.hpp"
 
 namespace wm {
@@ -52,102 +54,138 @@ struct Topology {
   std::string error;                  // non-manifold or inconsistent orientation
 };
 
-Topology build_topology(const Work& w, bool name_faces) {
-  Topology t;
+// The corner table of build_topology: the corners of vertex v are entry[start[v] .. start[v+1]),
+// each (next vertex << 32) | corner, sorted by next vertex.
+struct CornerTable {
+  std::vector<std::uint32_t> start;
+  std::vector<std::uint64_t> entry;
+};
+
+// Counting sort of the corners by vertex, then each vertex's few corners sorted (in parallel
+// over the vertices: the keys are unique, so the order does not depend on the thread count).
+CornerTable corner_table(const Work& w) {
   const std::uint32_t nv = w.nv;
   const std::uint32_t nc = u32(w.faces.size());
   const std::uint32_t* F = w.faces.data();
-  std::vector<std::uint32_t> start(std::size_t(nv) + 1, 0);
-  for (std::uint32_t c = 0; c < nc; ++c) ++start[F[c] + 1];
-  for (std::uint32_t v = 0; v < nv; ++v) start[v + 1] += start[v];
-  // entry = (next vertex << 32) | corner, grouped by vertex, then sorted by next vertex.
-  std::vector<std::uint64_t> entry(nc);
+  CornerTable ct;
+  ct.start.assign(std::size_t(nv) + 1, 0);
+  for (std::uint32_t c = 0; c < nc; ++c) ++ct.start[F[c] + 1];
+  for (std::uint32_t v = 0; v < nv; ++v) ct.start[v + 1] += ct.start[v];
+  ct.entry.resize(nc);
   {
-    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
-    for (std::uint32_t c = 0; c < nc; ++c) entry[fill[F[c]]++] = (std::uint64_t(F[nxt(c)]) << 32) | c;
+    std::vector<std::uint32_t> fill(ct.start.begin(), ct.start.end() - 1);
+    for (std::uint32_t c = 0; c < nc; ++c) ct.entry[fill[F[c]]++] = (std::uint64_t(F[nxt(c)]) << 32) | c;
   }
-  for (std::uint32_t v = 0; v < nv; ++v) {
-    std::uint64_t* b = entry.data() + start[v];
-    const std::uint32_t n = start[v + 1] - start[v];
+  detail::parallel_for(nv, [&](std::size_t v) {
+    std::uint64_t* b = ct.entry.data() + ct.start[v];
+    const std::uint32_t n = ct.start[v + 1] - ct.start[v];
     if (n > 16) {
       std::sort(b, b + n);
     } else {
       for (std::uint32_t i = 1; i < n; ++i)  // a vertex has few corners: insertion sort
         for (std::uint32_t j = i; j > 0 && b[j] < b[j - 1]; --j) std::swap(b[j], b[j - 1]);
     }
-  }
+  }, 4096);
+  return ct;
+}
 
-  t.twin.assign(nc, kNone);
-  for (std::uint32_t v = 0; v < nv && t.error.empty(); ++v) {
-    for (std::uint32_t i = start[v]; i < start[v + 1];) {
-      const std::uint32_t wv = std::uint32_t(entry[i] >> 32);
-      std::uint32_t j = i;
-      while (j < start[v + 1] && std::uint32_t(entry[j] >> 32) == wv) ++j;
-      const std::uint32_t n_vw = j - i;
-      // half-edges wv -> v
-      auto lo = std::lower_bound(entry.begin() + start[wv], entry.begin() + start[wv + 1], std::uint64_t(v) << 32);
-      auto hi = lo;
-      while (hi != entry.begin() + start[wv + 1] && std::uint32_t(*hi >> 32) == v) ++hi;
-      const std::uint32_t n_wv = u32(hi - lo);
-      auto edge = [&] { return "edge (" + str(w.orig[v]) + ", " + str(w.orig[wv]) + ")"; };
-      if (n_vw + n_wv > 2) {
-        t.error = edge() + " is shared by " + str(n_vw + n_wv) + " faces (non-manifold)";
+// The twins of the half-edges leaving v (each corner is written by its own vertex only). False
+// on a non-manifold edge or an inconsistent orientation; with `error`, the message is set.
+bool match_twins(const Work& w, const CornerTable& ct, std::uint32_t v, bool name_faces, std::vector<std::uint32_t>& twin,
+                 std::string* error) {
+  const std::vector<std::uint64_t>& entry = ct.entry;
+  const std::vector<std::uint32_t>& start = ct.start;
+  for (std::uint32_t i = start[v]; i < start[v + 1];) {
+    const std::uint32_t wv = std::uint32_t(entry[i] >> 32);
+    std::uint32_t j = i;
+    while (j < start[v + 1] && std::uint32_t(entry[j] >> 32) == wv) ++j;
+    const std::uint32_t n_vw = j - i;
+    // half-edges wv -> v
+    auto lo = std::lower_bound(entry.begin() + start[wv], entry.begin() + start[wv + 1], std::uint64_t(v) << 32);
+    auto hi = lo;
+    while (hi != entry.begin() + start[wv + 1] && std::uint32_t(*hi >> 32) == v) ++hi;
+    const std::uint32_t n_wv = u32(hi - lo);
+    auto edge = [&] { return "edge (" + str(w.orig[v]) + ", " + str(w.orig[wv]) + ")"; };
+    if (n_vw + n_wv > 2) {
+      if (error) *error = edge() + " is shared by " + str(n_vw + n_wv) + " faces (non-manifold)";
+      return false;
+    }
+    if (n_vw == 2) {
+      const std::uint32_t f1 = std::uint32_t(entry[i]) / 3, f2 = std::uint32_t(entry[i + 1]) / 3;
+      if (error)
+        *error = (name_faces ? "faces " + str(f1) + " and " + str(f2) : std::string("two faces")) + " traverse " +
+                 edge() + " in the same direction (inconsistent orientation, or a non-orientable surface)";
+      return false;
+    }
+    if (n_vw == 1 && n_wv == 1) twin[std::uint32_t(entry[i])] = std::uint32_t(*lo);
+    i = j;
+  }
+  return true;
+}
+
+// The fan flags of v: rotating around v, rot(c) = twin[prv(c)] is the corner at v in the next
+// face counter-clockwise, back(c) = nxt(twin[c]) the previous one. `seen` is touched at the
+// corners of v only.
+std::uint8_t fan_flags(const CornerTable& ct, std::uint32_t v, const std::vector<std::uint32_t>& twin,
+                       std::vector<std::uint8_t>& seen) {
+  std::uint32_t fans = 0, closed = 0;
+  for (std::uint32_t i = ct.start[v]; i < ct.start[v + 1]; ++i) {
+    const std::uint32_t c = std::uint32_t(ct.entry[i]);
+    if (seen[c]) continue;
+    ++fans;
+    std::uint32_t s = c;
+    bool is_closed = false;
+    for (;;) {
+      const std::uint32_t tw = twin[s];
+      if (tw == kNone) break;
+      const std::uint32_t b = nxt(tw);
+      if (b == c) {
+        is_closed = true;
         break;
       }
-      if (n_vw == 2) {
-        const std::uint32_t f1 = std::uint32_t(entry[i]) / 3, f2 = std::uint32_t(entry[i + 1]) / 3;
-        t.error = (name_faces ? "faces " + str(f1) + " and " + str(f2) : std::string("two faces")) +
-                  " traverse " + edge() +
-                  " in the same direction (inconsistent orientation, or a non-orientable surface)";
-        break;
-      }
-      if (n_vw == 1 && n_wv == 1) t.twin[std::uint32_t(entry[i])] = std::uint32_t(*lo);
-      i = j;
+      s = b;
+    }
+    if (is_closed) {
+      ++closed;
+      s = c;
+    }
+    for (std::uint32_t x = s;;) {
+      seen[x] = 1;
+      const std::uint32_t r = twin[prv(x)];
+      if (r == kNone || r == s) break;
+      x = r;
     }
   }
-  if (!t.error.empty()) return t;
+  std::uint8_t flags = 0;
+  if (fans == 1 && closed == 1) flags |= kClosedSingle;
+  if (fans == 1 && closed == 0) flags |= kOpenSingle;
+  if (closed > 0) flags |= kHasClosed;
+  return flags;
+}
 
-  // Fans: rotating around v, rot(c) = twin[prv(c)] is the corner at v in the next face
-  // counter-clockwise, back(c) = nxt(twin[c]) the previous one.
+// Twins and fans, in parallel over the vertices (each writes only its own corners and flags, so
+// the result is the same for any thread count). On a defect, a sequential pass names the first
+// one in vertex order, as a single thread would.
+Topology build_topology(const Work& w, bool name_faces) {
+  Topology t;
+  const std::uint32_t nv = w.nv;
+  const CornerTable ct = corner_table(w);
+  t.twin.assign(w.faces.size(), kNone);
+  std::atomic<bool> defect{false};
+  detail::parallel_for(nv, [&](std::size_t v) {
+    if (!match_twins(w, ct, u32(v), name_faces, t.twin, nullptr)) defect.store(true, std::memory_order_relaxed);
+  }, 4096);
+  if (defect.load()) {
+    for (std::uint32_t v = 0; v < nv; ++v)
+      if (!match_twins(w, ct, v, name_faces, t.twin, &t.error)) return t;
+  }
   t.fan.assign(nv, 0);
   t.nfaces.assign(nv, 0);
-  std::vector<std::uint8_t> seen(nc, 0);
-  for (std::uint32_t v = 0; v < nv; ++v) {
-    t.nfaces[v] = start[v + 1] - start[v];
-    std::uint32_t fans = 0, closed = 0;
-    for (std::uint32_t i = start[v]; i < start[v + 1]; ++i) {
-      const std::uint32_t c = std::uint32_t(entry[i]);
-      if (seen[c]) continue;
-      ++fans;
-      std::uint32_t s = c;
-      bool is_closed = false;
-      for (;;) {
-        const std::uint32_t tw = t.twin[s];
-        if (tw == kNone) break;
-        const std::uint32_t b = nxt(tw);
-        if (b == c) {
-          is_closed = true;
-          break;
-        }
-        s = b;
-      }
-      if (is_closed) {
-        ++closed;
-        s = c;
-      }
-      for (std::uint32_t x = s;;) {
-        seen[x] = 1;
-        const std::uint32_t r = t.twin[prv(x)];
-        if (r == kNone || r == s) break;
-        x = r;
-      }
-    }
-    std::uint8_t flags = 0;
-    if (fans == 1 && closed == 1) flags |= kClosedSingle;
-    if (fans == 1 && closed == 0) flags |= kOpenSingle;
-    if (closed > 0) flags |= kHasClosed;
-    t.fan[v] = flags;
-  }
+  std::vector<std::uint8_t> seen(w.faces.size(), 0);
+  detail::parallel_for(nv, [&](std::size_t v) {
+    t.nfaces[v] = ct.start[v + 1] - ct.start[v];
+    t.fan[v] = fan_flags(ct, u32(v), t.twin, seen);
+  }, 4096);
   return t;
 }
 

@@ -216,9 +216,6 @@ if(WM_BUILD_TESTS)
   # No function in libwm/, tools/ or bench/ over 120 lines (a long function reads as named steps).
   add_test(NAME "structure: no function over 120 lines"
            COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/function_lengths.py --max 120
-                   # still to be split (issue 15): every other function is within the limit
-                   --except io/ply.cpp:read_binary
-                   --except io/wmc.cpp:read_wmc
                    ${CMAKE_CURRENT_SOURCE_DIR}/libwm ${CMAKE_CURRENT_SOURCE_DIR}/tools ${CMAKE_CURRENT_SOURCE_DIR}/bench)
   # Formatting against .clang-format (scripts/check_format.sh). Off until the tree has been
   # formatted once (scripts/check_format.sh --fix); then WM_FORMAT_CHECK=ON makes it a test.
@@ -227,6 +224,14 @@ if(WM_BUILD_TESTS)
              COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_format.sh)
     set_tests_properties("structure: sources formatted as .clang-format says" PROPERTIES LABELS format)
   endif()
+  # The benchmark script (bench/run.py, docs/benchmarks.md) in its quick form: every row runs and
+  # the table is well formed; no speed is asserted.
+  add_test(NAME "bench: bench/run.py --quick runs every row and writes a well-formed table"
+           COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/bench/run.py --quick --build ${CMAKE_CURRENT_BINARY_DIR}
+                   --cache ${CMAKE_CURRENT_BINARY_DIR}/bench-cache --data ${CMAKE_CURRENT_SOURCE_DIR}/../shared/data
+                   --output ${CMAKE_CURRENT_BINARY_DIR}/bench-quick.md)
+  set_tests_properties("bench: bench/run.py --quick runs every row and writes a well-formed table"
+                       PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS bench)
   wm_add_test(test_reference)
   add_dependencies(test_reference wm-embed wm-attack wm-detect)  # it runs the programs
   add_dependencies(test_attack wm-attack wm-normalize)  # they run the programs

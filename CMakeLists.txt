@@ -89,7 +89,6 @@ add_library(wm
   libwm/src/method/remesh/remesh.cpp
   libwm/src/method/pipeline.cpp    # the recipes: pose step, whole embedding (wm/pipeline.hpp)
   libwm/src/method/reference.cpp      # reference detection: ICP alignment, resampling on REF
-  libwm/src/method/reference_bvh.cpp
   libwm/src/method/residual.cpp
   # attack: position attacks, topology attacks
   libwm/src/attack/position.cpp
@@ -97,8 +96,10 @@ add_library(wm
   libwm/src/attack/simplify.cpp
   libwm/src/attack/draco.cpp
   libwm/src/attack/loop.cpp
+  libwm/src/attack/sqrt3.cpp
   # compare: distortion metrics
   libwm/src/compare/compare.cpp
+  libwm/src/compare/bvh.cpp          # the one closest-point BVH (compare metrics, reference detection)
 )
 add_library(wm::wm ALIAS wm)
 target_include_directories(wm PUBLIC

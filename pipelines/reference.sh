@@ -11,7 +11,8 @@
 # not be), and for the unmarked copy the rate of 2,000 random keys over the threshold at
 # P_f = 1e-2 at the mark's level (one test: expected 0.01, binomial 3σ band [0.0033, 0.0167]).
 # Environment: WM_BIN (default build/), RESAMPLE (normal, detail or closest; default normal),
-# REF (marked or original: which file is the reference; default marked).
+# REF (marked or original: which file is the reference; default marked), ATTACKS (the attacks to
+# run, space-separated; default every one: the simplifiers, loop, sqrt3 and remesh).
 set -euo pipefail
 export LC_ALL=C
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -19,6 +20,7 @@ BIN=${WM_BIN:-$ROOT/build}
 OUT=${1:-$ROOT/results/reference.csv}
 RESAMPLE=${RESAMPLE:-normal}
 REF=${REF:-marked}
+ATTACKS=${ATTACKS:-simplify10 simplify30 simplify50 simplify70 gltf-transform-simplify gltfpack-si0.5 gltfpack-si0.2 loop sqrt3 remesh}
 KEY="reference pipeline key"
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
@@ -37,6 +39,8 @@ attack() {
     simplify50) "$BIN/wm-attack" simplify --ratio 0.5 "$in" -o "$mid" ;;
     simplify70) "$BIN/wm-attack" simplify --ratio 0.3 "$in" -o "$mid" ;;
     loop) "$BIN/wm-attack" subdivide --scheme loop "$in" -o "$mid" ;;
+    sqrt3) "$BIN/wm-attack" subdivide --scheme sqrt3 "$in" -o "$mid" ;;
+    remesh) "$BIN/wm-remesh" -q "$in" -o "$mid" ;;
     gltf-transform-simplify | gltfpack-si0.5 | gltfpack-si0.2)
       "$BIN/wm-attack" scale --factor 1 "$in" --format glb -o "$tmp/in.glb"
       case $name in
@@ -56,7 +60,7 @@ for entry in "${meshes[@]}"; do
   level=$("$BIN/wm-detect" -q --json --key "$KEY" "$tmp/$name.marked.obj" | jq -r .level)
   ref=$tmp/$name.marked.obj
   [[ $REF == original ]] && ref=$src
-  for a in simplify10 simplify30 simplify50 simplify70 gltf-transform-simplify gltfpack-si0.5 gltfpack-si0.2 loop; do
+  for a in $ATTACKS; do
     attack "$a" "$tmp/$name.marked.obj" "$tmp/m.obj"
     attack "$a" "$src" "$tmp/u.obj"
     faces=$(grep -c '^f ' "$tmp/m.obj")

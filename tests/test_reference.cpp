@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -66,7 +67,7 @@ wm::Verdict detect_against(const wm::Reference& ref, const std::string& suspect,
   const wm::ReferenceResult r = ref.resample(mesh_of(suspect), suspect);
   if (out) *out = r;
   o.normalize = false;
-  return wm::StreamDetector(ref.resampled_stream(r, suspect), o).detect(key);
+  return wm::StreamDetector(ref.resampled_stream(r, suspect), ref.hierarchy(), o).detect(key);
 }
 
 }  // namespace
@@ -131,6 +132,32 @@ TEST_CASE("reference: the blob through simplification 50 %, a random similarity 
     CHECK(copied.detected);
     CHECK(copied.result.z > 10.0);
   }
+  SUBCASE("REF's hierarchy given to the detector: the same verdicts as recovering it from the resampled mesh") {
+    const Files& f = files();
+    const wm::Reference ref(stream_of_file(f.marked));
+    for (const std::string& suspect : {f.marked_attacked, f.unmarked_attacked}) {
+      CAPTURE(suspect);
+      const wm::Stream s = ref.resampled_stream(ref.resample(mesh_of(suspect), suspect), suspect);
+      wm::DetectStreamOptions o;
+      o.normalize = false;
+      const wm::StreamDetector known(s, ref.hierarchy(), o), recovered(s, o);
+      CHECK(known.depth() == recovered.depth());
+      CHECK(known.levels() == recovered.levels());
+      CHECK(known.tests() == recovered.tests());
+      for (const std::string& key : {std::string(kKey), wm::random_key(5, 0), wm::random_key(5, 1)}) {
+        const wm::Verdict a = known.detect(key), b = recovered.detect(key);
+        CHECK(a.level == b.level);
+        CHECK(a.result.z == b.result.z);  // bit for bit
+        CHECK(a.result.threshold == b.result.threshold);
+        CHECK(a.detected == b.detected);
+      }
+    }
+    // A hierarchy of another mesh is refused.
+    wm::Stream other;
+    other.source.mesh = wmtest::icosahedron();
+    other.positions = other.source.mesh.positions;
+    CHECK_THROWS_AS(wm::StreamDetector(other, ref.hierarchy(), {}), std::invalid_argument);
+  }
   SUBCASE("2,000 random keys on an unmarked copy: false alarms inside the binomial band at P_f = 1e-2") {
     const Files& f = files();
     const wm::Reference ref(stream_of_file(f.marked));
@@ -139,7 +166,7 @@ TEST_CASE("reference: the blob through simplification 50 %, a random similarity 
     o.normalize = false;
     o.level = f.level;
     o.detect.p_false = 1e-2;
-    const wm::StreamDetector det(ref.resampled_stream(r, "unmarked"), o);
+    const wm::StreamDetector det(ref.resampled_stream(r, "unmarked"), ref.hierarchy(), o);
     REQUIRE(det.tests() == 1);
     std::size_t over = 0;
     const std::size_t keys = 2000;

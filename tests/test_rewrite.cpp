@@ -444,9 +444,9 @@ TEST_CASE("subdivide loop: OpenMesh's mesh, attributes follow the same stencils 
     text += "3 " + std::to_string(m.faces[3 * f]) + " " + std::to_string(m.faces[3 * f + 1]) + " " +
             std::to_string(m.faces[3 * f + 2]) + "\n";
   wm::Document d = doc_of(text, "g.ply");
-  for (auto scheme : {wm::SubdivisionScheme::loop, wm::SubdivisionScheme::midpoint})
+  for (auto scheme : {wm::SubdivisionScheme::loop, wm::SubdivisionScheme::midpoint, wm::SubdivisionScheme::sqrt3})
     for (int levels : {1, 2}) {
-      INFO("levels " << levels << (scheme == wm::SubdivisionScheme::loop ? " loop" : " midpoint"));
+      INFO("levels " << levels << " scheme " << int(scheme));
       wm::Rewrite rw = wm::topology_rewrite(d, d.mesh.positions, wm::SubdivideOptions{levels, scheme});
       for (std::size_t i = 0; i < rw.num_vertices(); ++i) {
         double sum = 0;
@@ -455,7 +455,8 @@ TEST_CASE("subdivide loop: OpenMesh's mesh, attributes follow the same stencils 
       }
       const std::string out = text_of(wm::rewrite_document(d, rw));
       wm::Document r = wm::read_document(std::vector<std::uint8_t>(out.begin(), out.end()), "g.ply");
-      CHECK(r.mesh.num_faces() == d.mesh.num_faces() << (2 * levels));
+      const std::size_t split = scheme == wm::SubdivisionScheme::sqrt3 ? 3 : 4;
+      CHECK(r.mesh.num_faces() == d.mesh.num_faces() * (levels == 1 ? split : split * split));
       std::istringstream in(out.substr(out.find("end_header\n") + 11));
       for (std::size_t i = 0; i < r.mesh.num_vertices(); ++i) {
         double x, y, z, u, v;
@@ -463,8 +464,8 @@ TEST_CASE("subdivide loop: OpenMesh's mesh, attributes follow the same stencils 
         CHECK(std::fabs(u - x) < 1e-12);
         CHECK(std::fabs(v - (y + z)) < 1e-12);
       }
-      if (scheme == wm::SubdivisionScheme::loop) {
-        // Loop moves the even vertices (it approximates), midpoint does not.
+      if (scheme != wm::SubdivisionScheme::midpoint) {
+        // Loop and sqrt3 move the old vertices (they approximate), midpoint does not.
         bool moved = false;
         for (std::size_t i = 0; i < 3 * d.mesh.num_vertices(); ++i) moved = moved || r.mesh.positions[i] != d.mesh.positions[i];
         CHECK(moved);
@@ -479,6 +480,63 @@ TEST_CASE("subdivide loop: OpenMesh's mesh, attributes follow the same stencils 
   CHECK(r.mesh.num_faces() == 80);
 }
 
+TEST_CASE("subdivide --scheme sqrt3: Kobbelt's step on the icosahedron (centroids, relaxed old vertices, flipped edges)") {
+  // One √3 step of a closed mesh: V' = V + F, F' = 3F; each new vertex is its face's centroid and
+  // has valence 6; each old vertex keeps valence n and moves to (1 − α)v + (α/n)Σ ring with
+  // α = (4 − 2 cos(2π/n))/9; every old edge is flipped, so no two old vertices stay adjacent.
+  const wm::Mesh ico = wmtest::icosahedron();
+  const wm::Document d = doc_of_mesh(ico, wm::Format::obj, "i.obj");
+  wm::AttackReport rep;
+  const wm::Document r = wm::read_document(attack(d, wm::SubdivideOptions{1, wm::SubdivisionScheme::sqrt3}, &rep).bytes, "i.obj");
+  REQUIRE(r.mesh.num_vertices() == 12 + 20);
+  REQUIRE(r.mesh.num_faces() == 60);
+  CHECK(rep.words == std::vector<std::pair<std::string, std::string>>{{"scheme", "sqrt3"}});
+  // Old vertices: the rewrite keeps the order of first use, so find each by its relaxed position.
+  const double alpha = (4.0 - 2.0 * std::cos(2.0 * M_PI / 5.0)) / 9.0;
+  std::vector<std::set<std::uint32_t>> ring(12);
+  for (std::size_t f = 0; f < ico.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      ring[ico.faces[3 * f + k]].insert(ico.faces[3 * f + (k + 1) % 3]);
+      ring[ico.faces[3 * f + k]].insert(ico.faces[3 * f + (k + 2) % 3]);
+    }
+  auto find = [&](const double* x) {
+    for (std::size_t v = 0; v < r.mesh.num_vertices(); ++v) {
+      const double* y = &r.mesh.positions[3 * v];
+      if (std::fabs(x[0] - y[0]) + std::fabs(x[1] - y[1]) + std::fabs(x[2] - y[2]) < 1e-12) return int(v);
+    }
+    return -1;
+  };
+  std::vector<char> old(r.mesh.num_vertices(), 0);
+  for (std::uint32_t v = 0; v < 12; ++v) {
+    double x[3];
+    for (int k = 0; k < 3; ++k) {
+      double s = 0;
+      for (std::uint32_t u : ring[v]) s += ico.positions[3 * u + k];
+      x[k] = (1 - alpha) * ico.positions[3 * v + k] + alpha / 5.0 * s;
+    }
+    const int at = find(x);
+    REQUIRE(at >= 0);
+    old[std::size_t(at)] = 1;
+  }
+  for (std::size_t f = 0; f < ico.num_faces(); ++f) {
+    double c[3];
+    for (int k = 0; k < 3; ++k)
+      c[k] = (ico.positions[3 * ico.faces[3 * f] + k] + ico.positions[3 * ico.faces[3 * f + 1] + k] +
+              ico.positions[3 * ico.faces[3 * f + 2] + k]) / 3.0;
+    const int at = find(c);
+    REQUIRE(at >= 0);
+    CHECK(!old[std::size_t(at)]);
+  }
+  std::vector<std::set<std::uint32_t>> adj(r.mesh.num_vertices());
+  for (std::size_t f = 0; f < r.mesh.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) adj[r.mesh.faces[3 * f + k]].insert(r.mesh.faces[3 * f + (k + 1) % 3]);
+  for (std::size_t v = 0; v < adj.size(); ++v) {
+    CHECK(adj[v].size() == (old[v] ? 5u : 6u));
+    if (old[v])
+      for (std::uint32_t u : adj[v]) CHECK(!old[u]);
+  }
+}
+
 TEST_CASE("every topology attack's glTF output passes the validator") {
   const std::string tmp = wmtest::temp_dir();
   std::vector<std::string> inputs, outputs;
@@ -486,7 +544,8 @@ TEST_CASE("every topology attack's glTF output passes the validator") {
   const std::vector<wm::TopologyAttack> attacks = {wm::CropOptions{0.3, 1}, wm::ReorderOptions{3},
                                                    wm::SubdivideOptions{1}, wm::SimplifyOptions{0.5},
                                                    wm::DracoOptions{11},
-                                                   wm::SubdivideOptions{1, wm::SubdivisionScheme::loop}};
+                                                   wm::SubdivideOptions{1, wm::SubdivisionScheme::loop},
+                                                   wm::SubdivideOptions{1, wm::SubdivisionScheme::sqrt3}};
   for (const std::string& rel : gltf_assets()) {
     const std::string in = data_path(rel);
     inputs.push_back(in);

@@ -133,8 +133,8 @@ void define_attacks(CLI::App& app, Params& p) {
   sub("reorder", "Random vertex and face order, corners rotated, seeded (topology)");
 
   s = sub("subdivide", "1-to-4 subdivision, every attribute interpolated (topology)");
-  s->add_option("--scheme", p.scheme, "midpoint (default; semi-regular over the input) or loop (OpenMesh)")
-      ->check(CLI::IsMember({"midpoint", "loop"}));
+  s->add_option("--scheme", p.scheme, "midpoint (default; semi-regular over the input), loop or sqrt3 (OpenMesh)")
+      ->check(CLI::IsMember({"midpoint", "loop", "sqrt3"}));
   s->add_option("--levels", p.subdivide.levels, "N in [0, 8] (default 1)");
 
   s = sub("simplify", "Quadric edge collapse (OpenMesh Decimater) to a ratio of the edges (topology)");
@@ -167,7 +167,9 @@ Step make_attack(const std::string& name, const Params& p, std::uint64_t seed) {
   if (name == "reorder") return wm::TopologyAttack{wm::ReorderOptions{seed}};
   if (name == "subdivide") {
     wm::SubdivideOptions o = p.subdivide;
-    o.scheme = p.scheme == "loop" ? wm::SubdivisionScheme::loop : wm::SubdivisionScheme::midpoint;
+    o.scheme = p.scheme == "loop"    ? wm::SubdivisionScheme::loop
+               : p.scheme == "sqrt3" ? wm::SubdivisionScheme::sqrt3
+                                     : wm::SubdivisionScheme::midpoint;
     return wm::TopologyAttack{o};
   }
   if (name == "simplify") return wm::TopologyAttack{p.simplify};

@@ -317,15 +317,18 @@ int main(int argc, char** argv) {
       s.pose.reset();
       std::string ref_json, ref_text;
       wm::DetectStreamOptions detect_options = opt.detect;
+      std::shared_ptr<const wm::Reference> ref;
       if (refs) {
-        std::shared_ptr<const wm::Reference> ref = refs->get(in.path);
+        ref = refs->get(in.path);
         const wm::ReferenceResult r = ref->resample(wm::Mesh{s.positions, s.source.mesh.faces}, in.name);
         ref_json = reference_json(*ref, r);
         ref_text = reference_text(r);
         s = ref->resampled_stream(r, in.name);
         detect_options.normalize = false;  // in REF's frame already (the marker's)
       }
-      wm::StreamDetector det(s, detect_options);
+      // The resampled mesh has REF's connectivity: REF's hierarchy is its own (not recovered again).
+      const wm::StreamDetector det =
+          ref ? wm::StreamDetector(s, ref->hierarchy(), detect_options) : wm::StreamDetector(s, detect_options);
       return scan ? scan_keys(det, in.name, key_list, opt, common.json, ref_json, ref_text)
                   : verdict(det, in.name, key, opt, common.json, ref_json, ref_text);
     });

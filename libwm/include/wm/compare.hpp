@@ -28,20 +28,25 @@
 //
 // Sampling is seeded (SplitMix64; A→B uses `seed`, B→A uses seed + 1) and every sum uses fixed
 // blocks, so the figures are bit-identical for any thread count. Point-to-triangle distances go
-// through a bounding-volume hierarchy over the target's triangles (triangles sorted by the Morton
-// code of their centroid, then halved recursively); the answer is the exact minimum over all
-// triangles, whatever the tree's shape.
+// through a bounding-volume hierarchy over the target's triangles (median splits of their
+// centroids; the library's one closest-point structure, shared with reference detection); the
+// answer is the exact minimum over all triangles, whatever the tree's shape.
 #pragma once
 
 #include <array>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "wm/mesh.hpp"
 
 namespace wm {
+
+namespace detail {
+class SurfaceBvh;
+}
 
 struct CompareOptions {
   std::size_t samples = 200000;  // area samples per direction, ≥ 1
@@ -78,22 +83,21 @@ bool same_connectivity(const Mesh& a, const Mesh& b);
 // a triangle of zero area is measured as its three segments.
 double point_triangle_squared_distance(const double* p, const double* a, const double* b, const double* c);
 
-// Nearest-triangle queries on a fixed mesh.
+// Nearest-triangle queries on a fixed mesh. Throws InputError when a face uses a vertex index
+// out of range.
 class TriangleBvh {
 public:
   explicit TriangleBvh(const Mesh& mesh);
-  // Squared distance from p to the nearest triangle; +∞ for a mesh without faces.
+  ~TriangleBvh();
+  TriangleBvh(TriangleBvh&&) noexcept;
+  TriangleBvh& operator=(TriangleBvh&&) noexcept;
+  // Squared distance from p to the nearest triangle (point_triangle_squared_distance minimized
+  // over every triangle); +∞ for a mesh without faces. Safe to call from several threads.
   double squared_distance(const double* p) const;
-  std::size_t num_triangles() const noexcept { return triangles_.size() / 9; }
+  std::size_t num_triangles() const noexcept;
 
 private:
-  struct Node {
-    double lo[3], hi[3];
-    std::uint32_t first;  // leaf: first triangle; inner: index of the first of two children
-    std::uint32_t count;  // leaf: number of triangles (> 0); inner: 0
-  };
-  std::vector<Node> nodes_;
-  std::vector<double> triangles_;  // 9 per triangle, in leaf order
+  std::unique_ptr<detail::SurfaceBvh> bvh_;
 };
 
 // One-sided distance from the surface of `from` to the triangles in `to`. If vertex_distances is

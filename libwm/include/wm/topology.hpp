@@ -21,6 +21,10 @@
 //              mesh (attack/loop.cpp); attributes interpolated with the same Loop stencils,
 //              each welded vertex represented by one source copy (a glTF UV seam is closed).
 //              Faces OpenMesh refuses as non-manifold are left out (reported).
+//              sqrt3: OpenMesh's Subdivider::Uniform::Sqrt3T (Kobbelt's √3: a vertex at each
+//              face's centroid, old vertices relaxed, old interior edges flipped; 3× the faces
+//              per level), one level at a time on the welded mesh (attack/sqrt3.cpp), attributes
+//              and refused faces as for loop.
 //   simplify   quadric edge collapse (Garland–Heckbert) by OpenMesh's DecimaterT + ModQuadricT
 //              (no error bound) on the welded mesh until at most round(R·E) edges remain (or no
 //              collapse is legal). Collapses keep input vertices at their positions, so the kept
@@ -52,7 +56,7 @@ struct CropOptions {
 struct ReorderOptions {
   std::uint64_t seed = 0;
 };
-enum class SubdivisionScheme { midpoint, loop };
+enum class SubdivisionScheme { midpoint, loop, sqrt3 };
 struct SubdivideOptions {
   int levels = 1;  // N in [0, 8]
   SubdivisionScheme scheme = SubdivisionScheme::midpoint;

@@ -158,6 +158,16 @@ public:
   // `stream` needs only its source and positions (in the source's pose); any pose, hierarchy
   // or coefficients in it are ignored and recomputed as the options say.
   StreamDetector(const Stream& stream, const DetectStreamOptions& options);
+
+  // ---- a hierarchy known in advance (reference detection, docs/reference.md) ----
+  // As above, but `hierarchy` is used instead of recovering one: it must be the hierarchy of
+  // the stream's connectivity (the resampled mesh of wm/reference.hpp has REF's connectivity
+  // by construction, so REF's hierarchy is its own, the one strict recovery would find again).
+  // Throws std::invalid_argument when its vertex count is not the stream's, InputError (naming
+  // the source) when it has no level.
+  StreamDetector(const Stream& stream, const Hierarchy& hierarchy, const DetectStreamOptions& options);
+  // ---- end of the known-hierarchy form ----
+
   Verdict detect(std::string_view key) const;
   // The level of each per-level test (a level appears once per frame variant); empty in
   // LevelTest::combined mode when the combined test replaces them.
@@ -167,6 +177,10 @@ public:
 
 private:
   void build_tests(const std::vector<std::vector<LevelBand>>& bands, const DetectStreamOptions& options);
+  // The stream's positions and source, in the normalized frame when options.normalize says so.
+  static Stream start(const Stream& input, const DetectStreamOptions& options);
+  // Everything after the hierarchy: the candidate levels, the frame variants, the tests.
+  void prepare(Stream& s, const DetectStreamOptions& options);
 
   std::vector<int> levels_;
   std::size_t tests_ = 0;

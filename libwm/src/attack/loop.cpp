@@ -15,7 +15,7 @@
 #include <cmath>
 #include <map>
 
-#include "attack/openmesh.hpp"  // first: it silences a false GCC warning inside OpenMesh
+#include "attack/subdivision_mesh.hpp"  // first: it includes attack/openmesh.hpp
 #include <OpenMesh/Tools/Subdivider/Uniform/LoopT.hh>
 
 #include "wm/attack.hpp"
@@ -24,26 +24,18 @@
 #include "attack/topology_parts.hpp"
 
 namespace wm::detail {
-namespace {
-
-using Terms = std::vector<std::pair<std::uint32_t, double>>;  // welded input vertex, weight
 
 void accumulate(std::map<std::uint32_t, double>& sum, const Terms& t, double w) {
   for (const auto& [v, x] : t) sum[v] += w * x;
 }
 Terms flatten(const std::map<std::uint32_t, double>& sum) { return Terms(sum.begin(), sum.end()); }
 
-// The welded mesh in OpenMesh, with the stencil of each vertex (initially itself) and the input
-// face of each OpenMesh face. Only referenced vertices go in: LoopT leaves an isolated vertex's
-// new position undefined.
-struct LoopMesh {
-  OMesh om;
-  std::vector<Terms> terms;           // per OpenMesh vertex: welded input vertices and weights
-  std::vector<std::uint32_t> origin;  // per OpenMesh face: the input face
-  std::size_t refused = 0;            // faces OpenMesh refused (non-manifold)
-};
-
 LoopMesh build_loop_mesh(const Mesh& m, const std::vector<double>& positions) {
+  static const bool quiet = [] {
+    omerr().disable();  // refused faces are counted in the report instead
+    return true;
+  }();
+  (void)quiet;
   LoopMesh lm;
   std::vector<int> om_of(m.num_vertices(), -1);
   std::vector<OMesh::VertexHandle> vh;
@@ -61,6 +53,8 @@ LoopMesh build_loop_mesh(const Mesh& m, const std::vector<double>& positions) {
   }
   return lm;
 }
+
+namespace {
 
 // The stencils of the next level by LoopT's rules: even vertices first (index v), then the edge
 // vertices (index n + e).
@@ -111,34 +105,32 @@ std::vector<Terms> next_stencils(const OMesh& om, const std::vector<Terms>& term
 void subdivide_once(LoopMesh& lm, const std::vector<double>& positions, double scale, const std::string& file) {
   OMesh& om = lm.om;
   const std::size_t n = om.n_vertices(), ne = om.n_edges(), nfl = om.n_faces();
-  std::size_t max_valence = 0;
-  for (auto v : om.vertices()) max_valence = std::max<std::size_t>(max_valence, om.valence(v));
   std::vector<Terms> fresh = next_stencils(om, lm.terms);
-  OpenMesh::Subdivider::Uniform::LoopT<OMesh> loop;
-  loop.init_weights(max_valence + 1);  // LoopT's table has 50 entries by default
-  loop.attach(om);
-  loop(1);
-  loop.detach();
+  subdivide_one_step<OpenMesh::Subdivider::Uniform::LoopT<OMesh>>(om);
   if (om.n_vertices() != n + ne || om.n_faces() != 4 * nfl)
     throw Error(file, "", "internal: Loop subdivision gave an unexpected mesh");
-  for (auto v : om.vertices()) {
-    const Terms& t = fresh[std::size_t(v.idx())];
-    double p[3] = {0, 0, 0};
-    for (const auto& [w, x] : t)
-      for (std::size_t k = 0; k < 3; ++k) p[k] += x * positions[3 * std::size_t(w) + k];
-    const auto q = om.point(v);
-    for (int k = 0; k < 3; ++k)
-      if (std::fabs(p[k] - q[k]) > 1e-9 * std::max(1.0, scale))
-        throw Error(file, "", "internal: Loop weights do not reproduce OpenMesh's positions");
-  }
+  check_stencils(om, fresh, positions, scale, file, "Loop");
   lm.terms = std::move(fresh);
   lm.origin.resize(4 * nfl);
   for (std::size_t i = 0; i < nfl; ++i)
     for (std::size_t j = 0; j < 3; ++j) lm.origin[nfl + 3 * i + j] = lm.origin[i];
 }
 
-// The subdivided mesh as a Rewrite: each welded vertex represented by one source copy, the first
-// that a face uses.
+}  // namespace
+
+void check_stencils(const OMesh& om, const std::vector<Terms>& terms, const std::vector<double>& positions,
+                    double scale, const std::string& file, const char* scheme) {
+  for (auto v : om.vertices()) {
+    double p[3] = {0, 0, 0};
+    for (const auto& [w, x] : terms[std::size_t(v.idx())])
+      for (std::size_t k = 0; k < 3; ++k) p[k] += x * positions[3 * std::size_t(w) + k];
+    const auto q = om.point(v);
+    for (int k = 0; k < 3; ++k)
+      if (std::fabs(p[k] - q[k]) > 1e-9 * std::max(1.0, scale))
+        throw Error(file, "", std::string("internal: ") + scheme + " weights do not reproduce OpenMesh's positions");
+  }
+}
+
 Rewrite loop_to_rewrite(const Document& doc, const LoopMesh& lm) {
   const Mesh& m = doc.mesh;
   const std::vector<std::uint32_t> sf = source_faces(doc);
@@ -166,22 +158,20 @@ Rewrite loop_to_rewrite(const Document& doc, const LoopMesh& lm) {
   return r;
 }
 
-}  // namespace
-
-Rewrite loop_rewrite(const Document& doc, const std::vector<double>& positions, int levels, AttackReport& rep) {
-  static const bool quiet = [] {
-    omerr().disable();  // refused faces are counted in the report instead
-    return true;
-  }();
-  (void)quiet;
+Rewrite subdivision_rewrite(const Document& doc, const std::vector<double>& positions, int levels, AttackReport& rep,
+                            SubdivisionStep step, const char* scheme) {
   LoopMesh lm = build_loop_mesh(doc.mesh, positions);
   double scale = 0;
   for (double x : positions) scale = std::max(scale, std::fabs(x));
-  for (int level = 0; level < levels; ++level) subdivide_once(lm, positions, scale, doc.name);
+  for (int level = 0; level < levels; ++level) step(lm, positions, scale, doc.name);
   Rewrite r = loop_to_rewrite(doc, lm);
   rep.integers = {{"levels", std::uint64_t(levels)}, {"nonmanifold_faces_left_out", lm.refused}};
-  rep.words = {{"scheme", "loop"}};
+  rep.words = {{"scheme", scheme}};
   return r;
+}
+
+Rewrite loop_rewrite(const Document& doc, const std::vector<double>& positions, int levels, AttackReport& rep) {
+  return subdivision_rewrite(doc, positions, levels, rep, subdivide_once, "loop");
 }
 
 }  // namespace wm::detail

@@ -97,6 +97,7 @@ Rewrite reorder(const Document& doc, const std::vector<double>& positions, const
 Rewrite subdivide(const Document& doc, const std::vector<double>& positions, const SubdivideOptions& o,
                   AttackReport& rep) {
   if (o.scheme == SubdivisionScheme::loop) return detail::loop_rewrite(doc, positions, o.levels, rep);
+  if (o.scheme == SubdivisionScheme::sqrt3) return detail::sqrt3_rewrite(doc, positions, o.levels, rep);
   Mesh src;
   src.positions = current_source_positions(doc, positions);
   src.faces = source_faces(doc);

@@ -19,6 +19,8 @@ Rewrite simplify_rewrite(const Document& doc, const std::vector<double>& positio
                          AttackReport& rep);
 // attack/loop.cpp (OpenMesh LoopT).
 Rewrite loop_rewrite(const Document& doc, const std::vector<double>& positions, int levels, AttackReport& rep);
+// attack/sqrt3.cpp (OpenMesh Sqrt3T).
+Rewrite sqrt3_rewrite(const Document& doc, const std::vector<double>& positions, int levels, AttackReport& rep);
 // attack/draco.cpp (Draco encode and decode).
 Rewrite draco_rewrite(const Document& doc, const std::vector<double>& positions, const DracoOptions& o,
                       AttackReport& rep);

@@ -6,6 +6,7 @@
 #include <cstring>
 #include <numeric>
 
+#include "compare/bvh.hpp"
 #include "core/parallel.hpp"
 #include "wm/error.hpp"
 #include "wm/random.hpp"
@@ -18,8 +19,6 @@ namespace wm {
 
 namespace {
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr std::size_t kLeafSize = 4;
 constexpr std::size_t kMaxSamples = 1000000000;
 
 inline double dot(const double* u, const double* v) { return (u[0] * v[0] + u[1] * v[1]) + u[2] * v[2]; }
@@ -32,34 +31,6 @@ inline double squared_to(const double* p, const double* q) {
   double d[3];
   sub(p, q, d);
   return dot(d, d);
-}
-
-double point_segment_squared(const double* p, const double* a, const double* b) {
-  double ab[3], ap[3];
-  sub(b, a, ab);
-  sub(p, a, ap);
-  const double len2 = dot(ab, ab);
-  double t = len2 > 0 ? dot(ap, ab) / len2 : 0.0;
-  t = std::min(1.0, std::max(0.0, t));
-  const double q[3] = {a[0] + t * ab[0], a[1] + t * ab[1], a[2] + t * ab[2]};
-  return squared_to(p, q);
-}
-
-double degenerate_triangle_squared(const double* p, const double* a, const double* b, const double* c) {
-  return std::min({point_segment_squared(p, a, b), point_segment_squared(p, b, c), point_segment_squared(p, c, a)});
-}
-
-double box_squared(const double* p, const double* lo, const double* hi) {
-  double s = 0;
-  for (int k = 0; k < 3; ++k) {
-    double d = 0;
-    if (p[k] < lo[k])
-      d = lo[k] - p[k];
-    else if (p[k] > hi[k])
-      d = p[k] - hi[k];
-    s += d * d;
-  }
-  return s;
 }
 
 // Sums of one direction: mean and RMS over area samples, max over everything.
@@ -81,199 +52,19 @@ bool has_surface(const Mesh& m) {
 }  // namespace
 
 double point_triangle_squared_distance(const double* p, const double* a, const double* b, const double* c) {
-  // Region analysis of the closest point (Voronoi regions of the vertices, edges and face).
-  double ab[3], ac[3], ap[3], bp[3], cp[3];
-  sub(b, a, ab);
-  sub(c, a, ac);
-  const double n[3] = {ab[1] * ac[2] - ab[2] * ac[1], ab[2] * ac[0] - ab[0] * ac[2], ab[0] * ac[1] - ab[1] * ac[0]};
-  if (dot(n, n) == 0) return degenerate_triangle_squared(p, a, b, c);
-  sub(p, a, ap);
-  const double d1 = dot(ab, ap), d2 = dot(ac, ap);
-  if (d1 <= 0 && d2 <= 0) return squared_to(p, a);
-  sub(p, b, bp);
-  const double d3 = dot(ab, bp), d4 = dot(ac, bp);
-  if (d3 >= 0 && d4 <= d3) return squared_to(p, b);
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
-    const double t = d1 / (d1 - d3);  // d1 − d3 = |ab|² > 0
-    const double q[3] = {a[0] + t * ab[0], a[1] + t * ab[1], a[2] + t * ab[2]};
-    return squared_to(p, q);
-  }
-  sub(p, c, cp);
-  const double d5 = dot(ab, cp), d6 = dot(ac, cp);
-  if (d6 >= 0 && d5 <= d6) return squared_to(p, c);
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
-    const double t = d2 / (d2 - d6);  // = |ac|² > 0
-    const double q[3] = {a[0] + t * ac[0], a[1] + t * ac[1], a[2] + t * ac[2]};
-    return squared_to(p, q);
-  }
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-    const double t = (d4 - d3) / ((d4 - d3) + (d5 - d6));  // = |bc|² > 0
-    const double q[3] = {b[0] + t * (c[0] - b[0]), b[1] + t * (c[1] - b[1]), b[2] + t * (c[2] - b[2])};
-    return squared_to(p, q);
-  }
-  const double sum = (va + vb) + vc;
-  if (!(sum > 0)) return degenerate_triangle_squared(p, a, b, c);  // cancellation on a sliver
-  const double v = vb / sum, w = vc / sum;
-  const double q[3] = {(a[0] + ab[0] * v) + ac[0] * w, (a[1] + ab[1] * v) + ac[1] * w, (a[2] + ab[2] * v) + ac[2] * w};
-  return squared_to(p, q);
+  const std::array<double, 3> q = detail::closest_point_on_triangle(p, a, b, c);
+  return squared_to(p, q.data());
 }
 
-// ---- BVH ------------------------------------------------------------------------------------
+// ---- BVH: the one closest-point structure (compare/bvh.hpp) --------------------------------
 
-// Spreads the low 21 bits of x to every third bit (for a 63-bit Morton code).
-static std::uint64_t spread3(std::uint64_t x) {
-  x &= 0x1fffff;
-  x = (x | x << 32) & 0x1f00000000ffffull;
-  x = (x | x << 16) & 0x1f0000ff0000ffull;
-  x = (x | x << 8) & 0x100f00f00f00f00full;
-  x = (x | x << 4) & 0x10c30c30c30c30c3ull;
-  x = (x | x << 2) & 0x1249249249249249ull;
-  return x;
-}
+TriangleBvh::TriangleBvh(const Mesh& mesh) : bvh_(std::make_unique<detail::SurfaceBvh>(mesh)) {}
+TriangleBvh::~TriangleBvh() = default;
+TriangleBvh::TriangleBvh(TriangleBvh&&) noexcept = default;
+TriangleBvh& TriangleBvh::operator=(TriangleBvh&&) noexcept = default;
 
-TriangleBvh::TriangleBvh(const Mesh& mesh) {
-  const std::size_t nf = mesh.num_faces(), nv = mesh.num_vertices();
-  if (nf == 0) return;
-  if (nf >= std::numeric_limits<std::uint32_t>::max() / 2)
-    throw InputError("", "", "too many faces for the distance structure (" + std::to_string(nf) + ")");
-  const auto& P = mesh.positions;
-  const auto& F = mesh.faces;
-  for (std::size_t i = 0; i < F.size(); ++i)
-    if (F[i] >= nv) throw InputError("", "face " + std::to_string(i / 3), "vertex index out of range");
-  // Triangles in Morton order of their centroids (ties broken by face index: a total order, so the
-  // tree is the same with every standard library), then a binary radix tree over that order (each
-  // node splits at the highest bit in which its codes differ); leaves hold at most kLeafSize
-  // triangles. Bounds are computed bottom-up.
-  std::vector<double> centroid(3 * nf);
-  detail::parallel_for(nf, [&](std::size_t f) {
-    for (int k = 0; k < 3; ++k)
-      centroid[3 * f + k] = (P[3 * F[3 * f] + k] + P[3 * F[3 * f + 1] + k]) + P[3 * F[3 * f + 2] + k];
-  });
-  double clo[3] = {kInf, kInf, kInf}, chi[3] = {-kInf, -kInf, -kInf};
-  for (std::size_t f = 0; f < nf; ++f)
-    for (int k = 0; k < 3; ++k) {
-      clo[k] = std::min(clo[k], centroid[3 * f + k]);
-      chi[k] = std::max(chi[k], centroid[3 * f + k]);
-    }
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> key(nf);
-  detail::parallel_for(nf, [&](std::size_t f) {
-    std::uint64_t code = 0;
-    for (int k = 0; k < 3; ++k) {
-      const double ext = chi[k] - clo[k];
-      const double t = ext > 0 ? (centroid[3 * f + k] - clo[k]) / ext : 0.0;
-      const auto cell = std::uint64_t(std::min(2097151.0, std::max(0.0, std::floor(t * 2097151.0))));
-      code |= spread3(cell) << k;
-    }
-    key[f] = {code, std::uint32_t(f)};
-  });
-  std::sort(key.begin(), key.end());
-  triangles_.resize(9 * nf);
-  detail::parallel_for(nf, [&](std::size_t i) {
-    const std::uint32_t f = key[i].second;
-    for (int c = 0; c < 3; ++c)
-      for (int k = 0; k < 3; ++k) triangles_[9 * i + 3 * c + k] = P[3 * F[3 * f + c] + k];
-  });
-  // Topology, top-down: node n covers [begin, end) of the sorted triangles.
-  struct Range {
-    std::size_t begin, end;
-  };
-  std::vector<Range> range;
-  range.reserve(2 * nf);  // a binary tree with at most nf leaves has < 2·nf nodes
-  nodes_.reserve(2 * nf);
-  range.push_back({0, nf});
-  nodes_.push_back(Node{});
-  for (std::size_t n = 0; n < nodes_.size(); ++n) {
-    const Range r = range[n];
-    if (r.end - r.begin <= kLeafSize) {
-      nodes_[n].first = std::uint32_t(r.begin);
-      nodes_[n].count = std::uint32_t(r.end - r.begin);
-      continue;
-    }
-    // Split where the highest differing bit of the range's codes changes (the Morton cell
-    // boundary, so that each child is a compact region); equal codes: at the middle.
-    std::size_t mid = r.begin + (r.end - r.begin) / 2;
-    const std::uint64_t first = key[r.begin].first, last = key[r.end - 1].first;
-    if (first != last) {
-      int bit = 63;
-      while (!(((first ^ last) >> bit) & 1)) --bit;
-      const std::uint64_t mask = ~std::uint64_t(0) << bit;  // the prefix up to and including `bit`
-      const std::uint64_t target = (first & mask) | (std::uint64_t(1) << bit);
-      mid = std::size_t(std::lower_bound(key.begin() + std::ptrdiff_t(r.begin), key.begin() + std::ptrdiff_t(r.end),
-                                         std::make_pair(target, std::uint32_t(0))) -
-                        key.begin());
-    }
-    nodes_[n].first = std::uint32_t(nodes_.size());
-    nodes_[n].count = 0;
-    nodes_.push_back(Node{});
-    nodes_.push_back(Node{});
-    range.push_back({r.begin, mid});
-    range.push_back({mid, r.end});
-  }
-  nodes_.shrink_to_fit();
-  // Bounds, bottom-up: children always have larger indices than their parent.
-  for (std::size_t n = nodes_.size(); n-- > 0;) {
-    Node& node = nodes_[n];
-    for (int k = 0; k < 3; ++k) {
-      node.lo[k] = kInf;
-      node.hi[k] = -kInf;
-    }
-    if (node.count > 0) {
-      for (std::size_t i = node.first; i < std::size_t(node.first) + node.count; ++i)
-        for (int c = 0; c < 3; ++c)
-          for (int k = 0; k < 3; ++k) {
-            node.lo[k] = std::min(node.lo[k], triangles_[9 * i + 3 * c + k]);
-            node.hi[k] = std::max(node.hi[k], triangles_[9 * i + 3 * c + k]);
-          }
-    } else {
-      for (std::uint32_t child : {node.first, node.first + 1})
-        for (int k = 0; k < 3; ++k) {
-          node.lo[k] = std::min(node.lo[k], nodes_[child].lo[k]);
-          node.hi[k] = std::max(node.hi[k], nodes_[child].hi[k]);
-        }
-    }
-  }
-}
-
-double TriangleBvh::squared_distance(const double* p) const {
-  if (nodes_.empty()) return kInf;
-  double best = kInf;
-  // Depth-first, nearer child first; a subtree is skipped when its box cannot hold anything
-  // strictly nearer. The result is the minimum over all triangles whatever the visiting order.
-  struct Entry {
-    std::uint32_t node;
-    double bound;
-  };
-  Entry stack[128];
-  int top = 0;
-  stack[top++] = {0, box_squared(p, nodes_[0].lo, nodes_[0].hi)};
-  while (top > 0) {
-    const Entry e = stack[--top];
-    if (e.bound >= best) continue;
-    const Node& n = nodes_[e.node];
-    if (n.count > 0) {
-      for (std::uint32_t i = n.first; i < n.first + n.count; ++i) {
-        const double* t = &triangles_[9 * std::size_t(i)];
-        best = std::min(best, point_triangle_squared_distance(p, t, t + 3, t + 6));
-      }
-      continue;
-    }
-    const std::uint32_t l = n.first, r = n.first + 1;
-    const double dl = box_squared(p, nodes_[l].lo, nodes_[l].hi), dr = box_squared(p, nodes_[r].lo, nodes_[r].hi);
-    // The depth is at most 63 (code bits) + 32 (halving equal codes), and the stack never holds
-    // more than depth + 1 entries.
-    if (dl <= dr) {
-      if (dr < best) stack[top++] = {r, dr};
-      if (dl < best) stack[top++] = {l, dl};
-    } else {
-      if (dl < best) stack[top++] = {l, dl};
-      if (dr < best) stack[top++] = {r, dr};
-    }
-  }
-  return best;
-}
+double TriangleBvh::squared_distance(const double* p) const { return bvh_->squared_distance(p); }
+std::size_t TriangleBvh::num_triangles() const noexcept { return bvh_->num_triangles(); }
 
 // ---- sampling -------------------------------------------------------------------------------
 

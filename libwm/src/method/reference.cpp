@@ -9,7 +9,7 @@
 #include <numeric>
 
 #include "core/parallel.hpp"
-#include "method/reference_bvh.hpp"
+#include "compare/bvh.hpp"
 #include "wm/compare.hpp"
 #include "wm/error.hpp"
 #include "wm/normalize.hpp"

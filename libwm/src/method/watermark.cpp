@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "core/parallel.hpp"
 #include "wm/compare.hpp"
@@ -351,7 +352,7 @@ MarkReport mark_stream(Stream& s, std::string_view key, const MarkOptions& optio
   return best_rep;
 }
 
-StreamDetector::StreamDetector(const Stream& input, const DetectStreamOptions& options) {
+Stream StreamDetector::start(const Stream& input, const DetectStreamOptions& options) {
   validate(options.detect);
   Stream s;
   s.source = input.source;
@@ -360,6 +361,23 @@ StreamDetector::StreamDetector(const Stream& input, const DetectStreamOptions& o
     s.pose = compute_pose(current_mesh(s), {}, s.source.name);
     s.positions = apply_pose(*s.pose, s.positions);
   }
+  return s;
+}
+
+// ---- a hierarchy known in advance (reference detection, docs/reference.md) ----
+StreamDetector::StreamDetector(const Stream& input, const Hierarchy& hierarchy, const DetectStreamOptions& options) {
+  Stream s = start(input, options);
+  if (std::size_t(hierarchy.num_vertices) != s.positions.size() / 3)
+    throw std::invalid_argument("StreamDetector: the hierarchy is not the stream's (vertex counts differ)");
+  require_levels(hierarchy, 1, s.source.name);
+  s.wavelets = analyze_lazy(hierarchy, s.positions);
+  s.hierarchy = hierarchy;
+  prepare(s, options);
+}
+// ---- end of the known-hierarchy form ----
+
+StreamDetector::StreamDetector(const Stream& input, const DetectStreamOptions& options) {
+  Stream s = start(input, options);
   // Strict recovery first: on a complete mesh it finds every level, so level numbers (counted
   // from the base) agree with the embedder's. Relaxed recovery, for cropped or damaged meshes,
   // drops levels whose part is too small to trust (a base with fewer than 64 edges), which
@@ -376,6 +394,10 @@ StreamDetector::StreamDetector(const Stream& input, const DetectStreamOptions& o
     ao.relaxed = true;
     analyze_stream(s, ao);
   }
+  prepare(s, options);
+}
+
+void StreamDetector::prepare(Stream& s, const DetectStreamOptions& options) {
   depth_ = s.hierarchy->depth();
   std::vector<int> candidates;
   if (options.level) {

@@ -1,5 +1,5 @@
-// Surface queries for reference detection; see reference_bvh.hpp.
-#include "method/reference_bvh.hpp"
+// The closest-point structure of wm-compare and of reference detection; see compare/bvh.hpp.
+#include "compare/bvh.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,6 +8,10 @@
 #include <string>
 
 #include "wm/error.hpp"
+
+#if defined(__clang__)
+#pragma STDC FP_CONTRACT OFF  // bit-identical results on machines with fused multiply-add
+#endif
 
 namespace wm::detail {
 
@@ -20,48 +24,39 @@ constexpr std::uint32_t kLeafSize = 4;
 constexpr double kEdgeSlack = 1e-9;
 
 inline double dot3(const double* u, const double* v) { return (u[0] * v[0] + u[1] * v[1]) + u[2] * v[2]; }
-
-// Closest point of triangle abc to p (Ericson, "Real-Time Collision Detection", §5.1.5: the
-// Voronoi regions of the vertices, then of the edges, then the face).
-std::array<double, 3> closest_on_triangle(const double* p, const double* a, const double* b, const double* c) {
-  double ab[3], ac[3], ap[3];
-  for (int k = 0; k < 3; ++k) {
-    ab[k] = b[k] - a[k];
-    ac[k] = c[k] - a[k];
-    ap[k] = p[k] - a[k];
-  }
-  auto at = [&](double v, double w) {
-    return std::array<double, 3>{a[0] + ab[0] * v + ac[0] * w, a[1] + ab[1] * v + ac[1] * w,
-                                 a[2] + ab[2] * v + ac[2] * w};
-  };
-  const double d1 = dot3(ab, ap), d2 = dot3(ac, ap);
-  if (d1 <= 0 && d2 <= 0) return {a[0], a[1], a[2]};
-  double bp[3], cp[3];
-  for (int k = 0; k < 3; ++k) {
-    bp[k] = p[k] - b[k];
-    cp[k] = p[k] - c[k];
-  }
-  const double d3 = dot3(ab, bp), d4 = dot3(ac, bp);
-  if (d3 >= 0 && d4 <= d3) return {b[0], b[1], b[2]};
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) return at(d1 / (d1 - d3), 0.0);
-  const double d5 = dot3(ab, cp), d6 = dot3(ac, cp);
-  if (d6 >= 0 && d5 <= d6) return {c[0], c[1], c[2]};
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) return at(0.0, d2 / (d2 - d6));
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-    return {b[0] + (c[0] - b[0]) * w, b[1] + (c[1] - b[1]) * w, b[2] + (c[2] - b[2]) * w};
-  }
-  const double denom = va + vb + vc;
-  if (!(denom > 0)) return {a[0], a[1], a[2]};  // degenerate triangle: a vertex is as good as any
-  return at(vb / denom, vc / denom);
+inline void sub3(const double* u, const double* v, double* r) {
+  r[0] = u[0] - v[0];
+  r[1] = u[1] - v[1];
+  r[2] = u[2] - v[2];
 }
-
 double squared_to(const double* p, const std::array<double, 3>& q) {
   const double x = p[0] - q[0], y = p[1] - q[1], z = p[2] - q[2];
   return (x * x + y * y) + z * z;
+}
+
+std::array<double, 3> closest_on_segment(const double* p, const double* a, const double* b) {
+  double ab[3], ap[3];
+  sub3(b, a, ab);
+  sub3(p, a, ap);
+  const double len2 = dot3(ab, ab);
+  double t = len2 > 0 ? dot3(ap, ab) / len2 : 0.0;
+  t = std::min(1.0, std::max(0.0, t));
+  return {a[0] + t * ab[0], a[1] + t * ab[1], a[2] + t * ab[2]};
+}
+
+// A triangle of zero area: the nearest of the closest points on its three segments (the first
+// on ties, in the order ab, bc, ca).
+std::array<double, 3> closest_on_degenerate(const double* p, const double* a, const double* b, const double* c) {
+  std::array<double, 3> best = closest_on_segment(p, a, b);
+  double d = squared_to(p, best);
+  for (const auto& q : {closest_on_segment(p, b, c), closest_on_segment(p, c, a)}) {
+    const double e = squared_to(p, q);
+    if (e < d) {
+      d = e;
+      best = q;
+    }
+  }
+  return best;
 }
 
 double box_squared(const double* p, const double* lo, const double* hi) {
@@ -116,6 +111,42 @@ bool line_triangle(const double* o, const double* d, const double* a, const doub
 }
 
 }  // namespace
+
+std::array<double, 3> closest_point_on_triangle(const double* p, const double* a, const double* b, const double* c) {
+  double ab[3], ac[3], ap[3], bp[3], cp[3];
+  sub3(b, a, ab);
+  sub3(c, a, ac);
+  const double n[3] = {ab[1] * ac[2] - ab[2] * ac[1], ab[2] * ac[0] - ab[0] * ac[2], ab[0] * ac[1] - ab[1] * ac[0]};
+  if (dot3(n, n) == 0) return closest_on_degenerate(p, a, b, c);
+  sub3(p, a, ap);
+  const double d1 = dot3(ab, ap), d2 = dot3(ac, ap);
+  if (d1 <= 0 && d2 <= 0) return {a[0], a[1], a[2]};
+  sub3(p, b, bp);
+  const double d3 = dot3(ab, bp), d4 = dot3(ac, bp);
+  if (d3 >= 0 && d4 <= d3) return {b[0], b[1], b[2]};
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+    const double t = d1 / (d1 - d3);  // d1 − d3 = |ab|² > 0
+    return {a[0] + t * ab[0], a[1] + t * ab[1], a[2] + t * ab[2]};
+  }
+  sub3(p, c, cp);
+  const double d5 = dot3(ab, cp), d6 = dot3(ac, cp);
+  if (d6 >= 0 && d5 <= d6) return {c[0], c[1], c[2]};
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+    const double t = d2 / (d2 - d6);  // = |ac|² > 0
+    return {a[0] + t * ac[0], a[1] + t * ac[1], a[2] + t * ac[2]};
+  }
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+    const double t = (d4 - d3) / ((d4 - d3) + (d5 - d6));  // = |bc|² > 0
+    return {b[0] + t * (c[0] - b[0]), b[1] + t * (c[1] - b[1]), b[2] + t * (c[2] - b[2])};
+  }
+  const double sum = (va + vb) + vc;
+  if (!(sum > 0)) return closest_on_degenerate(p, a, b, c);  // cancellation on a sliver
+  const double v = vb / sum, w = vc / sum;
+  return {(a[0] + ab[0] * v) + ac[0] * w, (a[1] + ab[1] * v) + ac[1] * w, (a[2] + ab[2] * v) + ac[2] * w};
+}
 
 SurfaceBvh::SurfaceBvh(const Mesh& mesh) {
   const std::size_t nf = mesh.num_faces(), nv = mesh.num_vertices();
@@ -196,14 +227,8 @@ SurfaceBvh::SurfaceBvh(const Mesh& mesh) {
   }
 }
 
-SurfaceBvh::Closest SurfaceBvh::closest(const double* p, double max_squared) const {
-  Closest best;
-  best.squared = kInf;
-  if (!(max_squared > 0)) return best;
-  if (nodes_.empty()) return best;
-  std::uint32_t best_tri = 0;
-  bool found = false;
-  best.squared = max_squared;
+template <class Leaf>
+void SurfaceBvh::descend(const double* p, const double* best, Leaf&& leaf) const {
   struct Entry {
     std::uint32_t node;
     double bound;
@@ -213,42 +238,60 @@ SurfaceBvh::Closest SurfaceBvh::closest(const double* p, double max_squared) con
   stack[top++] = {0, box_squared(p, nodes_[0].lo, nodes_[0].hi)};
   while (top > 0) {
     const Entry e = stack[--top];
-    if (e.bound >= best.squared) continue;
+    if (e.bound >= *best) continue;
     const Node& n = nodes_[e.node];
     if (n.count > 0) {
-      for (std::uint32_t i = n.first; i < n.first + n.count; ++i) {
-        const double* t = &tri_[9 * std::size_t(i)];
-        const std::array<double, 3> q = closest_on_triangle(p, t, t + 3, t + 6);
-        const double s = squared_to(p, q);
-        if (s < best.squared || (!found && s <= best.squared)) {
-          found = true;
-          best.point = q;
-          best.squared = s;
-          best_tri = i;
-        }
-      }
+      for (std::uint32_t i = n.first; i < n.first + n.count; ++i) leaf(i);
       continue;
     }
     const std::uint32_t l = n.first, r = n.first + 1;
     const double dl = box_squared(p, nodes_[l].lo, nodes_[l].hi), dr = box_squared(p, nodes_[r].lo, nodes_[r].hi);
     if (dl <= dr) {
-      if (dr < best.squared) stack[top++] = {r, dr};
-      if (dl < best.squared) stack[top++] = {l, dl};
+      if (dr < *best) stack[top++] = {r, dr};
+      if (dl < *best) stack[top++] = {l, dl};
     } else {
-      if (dl < best.squared) stack[top++] = {l, dl};
-      if (dr < best.squared) stack[top++] = {r, dr};
+      if (dl < *best) stack[top++] = {l, dl};
+      if (dr < *best) stack[top++] = {r, dr};
     }
   }
+}
+
+double SurfaceBvh::squared_distance(const double* p) const {
+  double best = kInf;
+  if (nodes_.empty()) return best;
+  descend(p, &best, [&](std::uint32_t i) {
+    const double* t = &tri_[9 * std::size_t(i)];
+    best = std::min(best, squared_to(p, closest_point_on_triangle(p, t, t + 3, t + 6)));
+  });
+  return best;
+}
+
+SurfaceBvh::Closest SurfaceBvh::closest(const double* p, double max_squared) const {
+  Closest best;
+  best.squared = kInf;
+  if (!(max_squared > 0) || nodes_.empty()) return best;
+  std::uint32_t best_tri = 0;
+  bool found = false;
+  best.squared = max_squared;
+  descend(p, &best.squared, [&](std::uint32_t i) {
+    const double* t = &tri_[9 * std::size_t(i)];
+    const std::array<double, 3> q = closest_point_on_triangle(p, t, t + 3, t + 6);
+    const double s = squared_to(p, q);
+    if (s < best.squared || (!found && s <= best.squared)) {
+      found = true;
+      best.point = q;
+      best.squared = s;
+      best_tri = i;
+    }
+  });
   if (!found) {
     best.squared = kInf;
     return best;
   }
   const double* t = &tri_[9 * std::size_t(best_tri)];
   double e1[3], e2[3];
-  for (int k = 0; k < 3; ++k) {
-    e1[k] = t[3 + k] - t[k];
-    e2[k] = t[6 + k] - t[k];
-  }
+  sub3(t + 3, t, e1);
+  sub3(t + 6, t, e2);
   const double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
   const double len = std::sqrt(dot3(n, n));
   if (len > 0)

@@ -1,0 +1,68 @@
+// Private: the one closest-point structure of the library, a bounding-volume hierarchy over the
+// triangles of a fixed mesh. It serves wm-compare's metrics (wm/compare.hpp: TriangleBvh and
+// the sampled surface distances) and reference detection (docs/reference.md: trimmed ICP, the
+// resampling of REF's vertices on the suspect).
+//
+// Built by median splits of the triangle centroids along the widest axis (ties broken by face
+// index, so the tree is the same on every run and for any thread count; the two halves of a
+// large node are built in parallel, each into its own node block, and the blocks are joined in
+// a fixed order). Every query returns the exact optimum over all triangles, whatever the tree's
+// shape; queries are read-only, allocate nothing and are safe to call from several threads.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include "wm/mesh.hpp"
+
+namespace wm::detail {
+
+// The closest point of triangle abc to p: the exact region analysis (Voronoi regions of the
+// vertices, then of the edges, then the face; Ericson, "Real-Time Collision Detection", §5.1.5).
+// A triangle of zero area is measured as its three segments.
+std::array<double, 3> closest_point_on_triangle(const double* p, const double* a, const double* b, const double* c);
+
+class SurfaceBvh {
+public:
+  // Throws InputError when a face uses a vertex index out of range or there are too many faces.
+  explicit SurfaceBvh(const Mesh& mesh);
+
+  // ‖p − the nearest point of the surface‖² (+∞ for a mesh without faces): compare.hpp's
+  // point_triangle_squared_distance minimized over every triangle.
+  double squared_distance(const double* p) const;
+
+  struct Closest {
+    std::array<double, 3> point{};
+    std::array<double, 3> normal{};  // unit normal of its triangle (zero if degenerate)
+    double squared = 0.0;  // squared distance; +∞ when there is none
+  };
+  // The closest point of the surface to p, searched within √max_squared only (a far point visits
+  // most of the tree): squared = +∞ when there is none. Among triangles at the same distance,
+  // the first in the tree's order.
+  Closest closest(const double* p, double max_squared = std::numeric_limits<double>::infinity()) const;
+
+  // The crossing of the line o + t·d (d unit) with the surface of smallest |t| with |t| ≤ bound,
+  // or false when there is none. On success *t receives it.
+  bool nearest_crossing(const double* o, const double* d, double bound, double* t) const;
+
+  bool empty() const noexcept { return nodes_.empty(); }
+  std::size_t num_triangles() const noexcept { return tri_.size() / 9; }
+
+private:
+  struct Node {
+    double lo[3], hi[3];
+    std::uint32_t first;  // leaf: first triangle; inner: first child (the second is first + 1)
+    std::uint32_t count;  // leaf: triangles (> 0); inner: 0
+  };
+  // Depth-first descent towards p, nearer box first, skipping boxes at or beyond *best (a
+  // squared distance); leaf(i) measures triangle i and may lower *best.
+  template <class Leaf>
+  void descend(const double* p, const double* best, Leaf&& leaf) const;
+
+  std::vector<Node> nodes_;
+  std::vector<double> tri_;  // 9 per triangle, in leaf order
+};
+
+}  // namespace wm::detail

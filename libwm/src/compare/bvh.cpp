@@ -7,6 +7,7 @@
 #include <numeric>
 #include <string>
 
+#include "core/parallel.hpp"
 #include "wm/error.hpp"
 
 #if defined(__clang__)
@@ -148,6 +149,78 @@ std::array<double, 3> closest_point_on_triangle(const double* p, const double* a
   return {(a[0] + ab[0] * v) + ac[0] * w, (a[1] + ab[1] * v) + ac[1] * w, (a[2] + ab[2] * v) + ac[2] * w};
 }
 
+namespace {
+
+// Nodes below a node of m triangles. The tree's shape depends on m alone (leaves of at most
+// kLeafSize, halves of ⌊m/2⌋ and ⌈m/2⌉), and the counts of one depth take at most two values:
+// the table holds every count the tree has.
+std::size_t descendants(const std::vector<std::pair<std::size_t, std::size_t>>& table, std::size_t m) {
+  for (const auto& e : table)
+    if (e.first == m) return e.second;
+  return 0;
+}
+
+void count_descendants(std::size_t m, std::vector<std::pair<std::size_t, std::size_t>>& table) {
+  for (const auto& e : table)
+    if (e.first == m) return;
+  std::size_t d = 0;
+  if (m > kLeafSize) {
+    count_descendants(m / 2, table);
+    count_descendants(m - m / 2, table);
+    d = 2 + descendants(table, m / 2) + descendants(table, m - m / 2);
+  }
+  table.push_back({m, d});
+}
+
+// Subtrees of more triangles than this build their two halves in parallel.
+constexpr std::size_t kParallelBuild = 1u << 14;
+
+}  // namespace
+
+// Node `node` covers items[begin, end); its children go to base and base + 1, the left child's
+// descendants to the block after them, the right child's after those. The split is the median
+// of the centroids along their widest axis (a total order: coordinate, then face index), so the
+// tree — and every query — is the same whatever thread builds which subtree.
+void SurfaceBvh::build_node(const BuildInput& in, std::size_t node, std::size_t base, std::size_t begin,
+                            std::size_t end) {
+  const std::size_t m = end - begin;
+  if (m <= kLeafSize) {
+    nodes_[node].first = std::uint32_t(begin);
+    nodes_[node].count = std::uint32_t(m);
+    return;
+  }
+  std::vector<BuildItem>& items = *in.items;
+  double lo[3] = {kInf, kInf, kInf}, hi[3] = {-kInf, -kInf, -kInf};
+  for (std::size_t i = begin; i < end; ++i)
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], items[i].centroid[k]);
+      hi[k] = std::max(hi[k], items[i].centroid[k]);
+    }
+  int axis = 0;
+  for (int k = 1; k < 3; ++k)
+    if (hi[k] - lo[k] > hi[axis] - lo[axis]) axis = k;
+  const std::size_t mid = begin + m / 2;
+  // The centroids travel with the faces (no indirect look-up): the comparisons, hence the
+  // permutation nth_element makes, are those of sorting face indices by their centroids.
+  std::nth_element(items.begin() + std::ptrdiff_t(begin), items.begin() + std::ptrdiff_t(mid),
+                   items.begin() + std::ptrdiff_t(end), [axis](const BuildItem& x, const BuildItem& y) {
+                     const double cx = x.centroid[axis], cy = y.centroid[axis];
+                     return cx != cy ? cx < cy : x.face < y.face;
+                   });
+  nodes_[node].first = std::uint32_t(base);
+  nodes_[node].count = 0;
+  const std::size_t left_base = base + 2, right_base = left_base + descendants(*in.table, m / 2);
+  auto half = [&](std::size_t i) {
+    if (i == 0) build_node(in, base, left_base, begin, mid);
+    else build_node(in, base + 1, right_base, mid, end);
+  };
+  if (m > kParallelBuild) detail::parallel_for(2, half, 1);
+  else {
+    half(0);
+    half(1);
+  }
+}
+
 SurfaceBvh::SurfaceBvh(const Mesh& mesh) {
   const std::size_t nf = mesh.num_faces(), nv = mesh.num_vertices();
   if (nf == 0) return;
@@ -157,53 +230,21 @@ SurfaceBvh::SurfaceBvh(const Mesh& mesh) {
   const auto& F = mesh.faces;
   for (std::size_t i = 0; i < F.size(); ++i)
     if (F[i] >= nv) throw InputError("", "face " + std::to_string(i / 3), "vertex index out of range");
-  std::vector<double> centroid(3 * nf);
-  for (std::size_t f = 0; f < nf; ++f)
-    for (int k = 0; k < 3; ++k)
-      centroid[3 * f + k] = (P[3 * F[3 * f] + k] + P[3 * F[3 * f + 1] + k]) + P[3 * F[3 * f + 2] + k];
-  std::vector<std::uint32_t> order(nf);
-  std::iota(order.begin(), order.end(), 0u);
-  struct Range {
-    std::size_t begin, end;
-  };
-  std::vector<Range> range{{0, nf}};
-  nodes_.push_back(Node{});
-  // Top-down: node n covers order[begin, end); split at the median along the widest axis of the
-  // centroids (a total order: coordinate, then face index).
-  for (std::size_t n = 0; n < nodes_.size(); ++n) {
-    const Range r = range[n];
-    if (r.end - r.begin <= kLeafSize) {
-      nodes_[n].first = std::uint32_t(r.begin);
-      nodes_[n].count = std::uint32_t(r.end - r.begin);
-      continue;
-    }
-    double lo[3] = {kInf, kInf, kInf}, hi[3] = {-kInf, -kInf, -kInf};
-    for (std::size_t i = r.begin; i < r.end; ++i)
-      for (int k = 0; k < 3; ++k) {
-        lo[k] = std::min(lo[k], centroid[3 * order[i] + k]);
-        hi[k] = std::max(hi[k], centroid[3 * order[i] + k]);
-      }
-    int axis = 0;
-    for (int k = 1; k < 3; ++k)
-      if (hi[k] - lo[k] > hi[axis] - lo[axis]) axis = k;
-    const std::size_t mid = r.begin + (r.end - r.begin) / 2;
-    auto first = order.begin() + std::ptrdiff_t(r.begin);
-    std::nth_element(first, order.begin() + std::ptrdiff_t(mid), order.begin() + std::ptrdiff_t(r.end),
-                     [&](std::uint32_t x, std::uint32_t y) {
-                       const double cx = centroid[3 * x + std::size_t(axis)], cy = centroid[3 * y + std::size_t(axis)];
-                       return cx != cy ? cx < cy : x < y;
-                     });
-    nodes_[n].first = std::uint32_t(nodes_.size());
-    nodes_[n].count = 0;
-    nodes_.push_back(Node{});
-    nodes_.push_back(Node{});
-    range.push_back({r.begin, mid});
-    range.push_back({mid, r.end});
-  }
+  std::vector<BuildItem> items(nf);
+  detail::parallel_for(nf, [&](std::size_t f) {
+    for (std::size_t k = 0; k < 3; ++k) items[f].centroid[k] = (P[3 * F[3 * f] + k] + P[3 * F[3 * f + 1] + k]) + P[3 * F[3 * f + 2] + k];
+    items[f].face = std::uint32_t(f);
+  });
+  std::vector<std::pair<std::size_t, std::size_t>> table;
+  count_descendants(nf, table);
+  nodes_.assign(1 + descendants(table, nf), Node{});
+  build_node(BuildInput{&items, &table}, 0, 1, 0, nf);
   tri_.resize(9 * nf);
-  for (std::size_t i = 0; i < nf; ++i)
-    for (int c = 0; c < 3; ++c)
-      for (int k = 0; k < 3; ++k) tri_[9 * i + 3 * std::size_t(c) + std::size_t(k)] = P[3 * F[3 * order[i] + std::size_t(c)] + std::size_t(k)];
+  detail::parallel_for(nf, [&](std::size_t i) {
+    const std::size_t f = items[i].face;
+    for (std::size_t c = 0; c < 3; ++c)
+      for (std::size_t k = 0; k < 3; ++k) tri_[9 * i + 3 * c + k] = P[3 * F[3 * f + c] + k];
+  });
   // Bounds, bottom-up (children have larger indices than their parent).
   for (std::size_t n = nodes_.size(); n-- > 0;) {
     Node& node = nodes_[n];
@@ -213,9 +254,9 @@ SurfaceBvh::SurfaceBvh(const Mesh& mesh) {
     }
     if (node.count > 0) {
       for (std::size_t i = node.first; i < std::size_t(node.first) + node.count; ++i)
-        for (int c = 0; c < 9; ++c) {
-          node.lo[c % 3] = std::min(node.lo[c % 3], tri_[9 * i + std::size_t(c)]);
-          node.hi[c % 3] = std::max(node.hi[c % 3], tri_[9 * i + std::size_t(c)]);
+        for (std::size_t c = 0; c < 9; ++c) {
+          node.lo[c % 3] = std::min(node.lo[c % 3], tri_[9 * i + c]);
+          node.hi[c % 3] = std::max(node.hi[c % 3], tri_[9 * i + c]);
         }
     } else {
       for (std::uint32_t child : {node.first, node.first + 1})

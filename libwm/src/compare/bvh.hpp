@@ -13,6 +13,7 @@
 #include <array>
 #include <cstdint>
 #include <limits>
+#include <utility>
 #include <vector>
 
 #include "wm/mesh.hpp"
@@ -60,6 +61,15 @@ private:
   // squared distance); leaf(i) measures triangle i and may lower *best.
   template <class Leaf>
   void descend(const double* p, const double* best, Leaf&& leaf) const;
+  struct BuildItem {
+    double centroid[3];  // the sum of the face's corners
+    std::uint32_t face;
+  };
+  struct BuildInput {
+    std::vector<BuildItem>* items;  // one per face, partitioned in place into leaf order
+    const std::vector<std::pair<std::size_t, std::size_t>>* table;  // (count, descendants)
+  };
+  void build_node(const BuildInput& in, std::size_t node, std::size_t base, std::size_t begin, std::size_t end);
 
   std::vector<Node> nodes_;
   std::vector<double> tri_;  // 9 per triangle, in leaf order

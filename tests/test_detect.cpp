@@ -92,23 +92,38 @@ wm::DetectOptions at_pf(double pf, wm::ThresholdMode mode = wm::ThresholdMode::e
 }
 
 // The residual feature by brute force: for each coefficient, every other coefficient of another
-// map cell sorted by (d², x, y, z, modulus), the mean modulus of the first k subtracted.
+// map cell at distance ≤ d_k + δ (d_k the k-th smallest distance, δ = 1e-9 × the largest extent
+// of the points: ties all taken), the mean of their moduli (summed in increasing order) subtracted.
 std::vector<double> brute_residual(const std::vector<double>& f, const std::vector<double>& p,
                                    const std::vector<std::uint32_t>& c, std::size_t k) {
   const std::size_t n = f.size();
+  double extent = 0;
+  for (int a = 0; a < 3; ++a) {
+    double lo = INFINITY, hi = -INFINITY;
+    for (std::size_t i = 0; i < n; ++i) {
+      lo = std::min(lo, p[3 * i + a]);
+      hi = std::max(hi, p[3 * i + a]);
+    }
+    extent = std::max(extent, hi - lo);
+  }
+  const double delta = 1e-9 * extent;
   std::vector<double> r(n);
   for (std::size_t i = 0; i < n; ++i) {
-    std::vector<std::tuple<double, double, double, double, double>> cand;
+    std::vector<std::pair<double, double>> cand;
     for (std::size_t j = 0; j < n; ++j) {
       if (j == i || (c[i] != wm::kNoCell && c[j] == c[i])) continue;
       const double dx = p[3 * j] - p[3 * i], dy = p[3 * j + 1] - p[3 * i + 1], dz = p[3 * j + 2] - p[3 * i + 2];
-      cand.emplace_back(dx * dx + dy * dy + dz * dz, p[3 * j], p[3 * j + 1], p[3 * j + 2], f[j]);
+      cand.emplace_back(dx * dx + dy * dy + dz * dz, f[j]);
     }
     std::sort(cand.begin(), cand.end());
-    const std::size_t m = std::min(k, cand.size());
+    const double radius = cand.size() >= k ? std::sqrt(cand[k - 1].first) + delta : INFINITY;
+    std::vector<double> taken;
+    for (const auto& [d2, fj] : cand)
+      if (d2 <= radius * radius) taken.push_back(fj);
+    std::sort(taken.begin(), taken.end());
     double s = 0;
-    for (std::size_t t = 0; t < m; ++t) s += std::get<4>(cand[t]);
-    r[i] = f[i] - (m ? s / double(m) : 0.0);
+    for (double v : taken) s += v;
+    r[i] = f[i] - (taken.empty() ? 0.0 : s / double(taken.size()));
   }
   return r;
 }
@@ -400,6 +415,62 @@ TEST_CASE("residual feature: equals the brute-force definition, whatever the ord
   CHECK(wm::residual_features({2.5}, {0.1, 0.2, 0.3}, {7}) == std::vector<double>{2.5});
   CHECK_THROWS_AS(wm::residual_features({1.0}, {0.0, 0.0}, {0}), std::invalid_argument);
   CHECK_THROWS_AS(wm::residual_features({1.0}, {0.1, 0.2, 0.3}, {0}, 0), std::invalid_argument);
+}
+
+TEST_CASE("residual feature: a function of the geometry under a similarity, ties included (regular grid)") {
+  // Points on the 6 faces of a cube, a regular 24 × 24 grid on each: every point has several
+  // neighbours at exactly equal distances. Under a rotation, a scale and a translation the
+  // distances are equal only up to the last bits; the tie rule (every candidate within δ of the
+  // k-th distance) takes the same set whatever those bits, so each value moves by rounding only.
+  // (Breaking ties by coordinates, as before, moved values by up to the whole modulus spread.)
+  std::vector<double> p, f;
+  for (int face = 0; face < 6; ++face)
+    for (int a = 0; a < 24; ++a)
+      for (int b = 0; b < 24; ++b) {
+        const double u = -0.5 + (a + 0.5) / 24.0, v = -0.5 + (b + 0.5) / 24.0, w = face % 2 ? 0.5 : -0.5;
+        const double q[3] = {face / 2 == 0 ? w : u, face / 2 == 1 ? w : (face / 2 == 0 ? u : v), face / 2 == 2 ? w : v};
+        p.insert(p.end(), q, q + 3);
+        f.push_back(1e-3 * (1.0 + 0.3 * std::sin(5 * q[0] + 2 * q[1]) + 0.2 * std::cos(7 * q[2] - q[0]) + 0.1 * ((a * 7 + b * 3) % 5)));
+      }
+  const std::size_t n = f.size();
+  wm::Band band;
+  band.points = p;
+  band.w.assign(3 * n, 0.0);
+  wm::MapOptions map;
+  map.n_theta = 36;
+  map.n_phi = 18;
+  const std::vector<std::uint32_t> c = wm::band_cells(band, map);
+  // A similarity: rotation about (1, 2, 3) by 0.7 rad, scale 3.7, translation (0.3, -1.1, 2.0).
+  const double ax[3] = {1 / std::sqrt(14.0), 2 / std::sqrt(14.0), 3 / std::sqrt(14.0)}, t = 0.7;
+  const double co = std::cos(t), si = std::sin(t);
+  double R[9];
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      const double cross = i == j ? 0.0 : ((j == (i + 1) % 3) ? -1.0 : 1.0) * ax[3 - i - j];
+      R[3 * i + j] = (i == j ? co : 0.0) + (1 - co) * ax[i] * ax[j] + si * cross;
+    }
+  std::vector<double> moved(3 * n);
+  const double shift[3] = {0.3, -1.1, 2.0};
+  for (std::size_t i = 0; i < n; ++i)
+    for (int r = 0; r < 3; ++r)
+      moved[3 * i + r] = 3.7 * (R[3 * r] * p[3 * i] + R[3 * r + 1] * p[3 * i + 1] + R[3 * r + 2] * p[3 * i + 2]) + shift[r];
+  for (std::size_t k : {std::size_t(1), std::size_t(4), std::size_t(8)}) {
+    const std::vector<double> r0 = wm::residual_features(f, p, c, k);
+    const std::vector<double> r1 = wm::residual_features(f, moved, c, k);
+    double worst = 0.0;
+    for (std::size_t i = 0; i < n; ++i) worst = std::max(worst, std::fabs(r0[i] - r1[i]));
+    INFO("k = " << k);
+    CHECK(worst < 1e-15);  // moduli are ~1e-3: a relative change below 1e-12
+    CHECK(r0 == brute_residual(f, p, c, k));
+  }
+  // Bit-identical with one thread and with all.
+  std::vector<double> one, all;
+  {
+    wm::ThreadLimit limit(1);
+    one = wm::residual_features(f, moved, c);
+  }
+  all = wm::residual_features(f, moved, c);
+  CHECK(std::memcmp(one.data(), all.data(), n * sizeof(double)) == 0);
 }
 
 TEST_CASE("residual feature: calibrated like the modulus, and stronger on a smooth host") {

@@ -30,11 +30,14 @@ namespace wm {
 
 // The per-coefficient feature f_i correlated with the map (docs/detection.md).
 // - modulus: f_i = |w_i|, the paper's eq. 11.
-// - residual: f_i = |w_i| − (1/k)·Σ_{j in N(i)} |w_j|, N(i) the k = kResidualNeighbours nearest
-//   application points of the band (Euclidean, normalized frame) whose map cell differs from
-//   c(i), ties broken by (x, y, z, |w_j|). The host's smooth modulus field cancels while the
-//   mark γ·d_c(i) stays whole (no neighbour shares its map value). N(i) depends on the mesh and
-//   the map geometry only, never on the key, so the exact variance below holds unchanged.
+// - residual: f_i = |w_i| − mean_{j in N(i)} |w_j|, N(i) the application points of the band
+//   (Euclidean, normalized frame) whose map cell differs from c(i) and whose distance is at most
+//   d_k + δ, d_k the distance of the k-th nearest of them (k = kResidualNeighbours) and
+//   δ = 1e-9 × the points' largest extent: points tied at the k-th distance (a regular grid) are
+//   all taken, so N(i) is the same under a similarity or a reorder, which change only the last
+//   bits of the distances. The host's smooth modulus field cancels while the mark γ·d_c(i) stays
+//   whole (no neighbour shares its map value). N(i) depends on the mesh and the map geometry
+//   only, never on the key, so the exact variance below holds unchanged.
 // The embedder is the same for both: a mark made for one is read by the other.
 enum class Feature { modulus, residual };
 const char* to_string(Feature feature);  // "modulus" / "residual"
@@ -81,15 +84,19 @@ std::vector<std::uint32_t> band_cells(const Band& band, const MapOptions& map);
 // The residual of Feature::residual from moduli (one per coefficient), points (3 per
 // coefficient) and cells (band_cells): entries with kNoCell are computed too (they serve as
 // neighbours, and the detector ignores their own value). Fewer than k candidates in other cells:
-// the mean over those there are; none: the modulus itself. Exact k-nearest search on a uniform
-// grid; the result does not depend on the thread count or on the order of the coefficients
-// (up to the order of exactly coincident points with equal moduli, which give equal values).
+// the mean over those there are; none: the modulus itself. The mean is summed in increasing
+// order of modulus. Exact search on a uniform grid; the result does not depend on the thread
+// count or on the order of the coefficients.
 // Throws std::invalid_argument if the sizes do not match or k == 0.
 std::vector<double> residual_features(const std::vector<double>& moduli, const std::vector<double>& points,
                                       const std::vector<std::uint32_t>& cells, std::size_t k = kResidualNeighbours);
 
 // The feature `feature` of every coefficient of the band: features(band) or its residual.
 std::vector<double> features(const Band& band, Feature feature, const MapOptions& map);
+
+// The same from the band's cells (band_cells(band, map)) when the caller has them already.
+// Throws std::invalid_argument if cells does not hold one entry per coefficient.
+std::vector<double> features(const Band& band, Feature feature, const std::vector<std::uint32_t>& cells);
 
 // erfc⁻¹ (boost::math::erfc_inv), z in (0, 2); throws std::domain_error/std::overflow_error
 // outside.

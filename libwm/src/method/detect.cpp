@@ -70,10 +70,16 @@ std::vector<std::uint32_t> band_cells(const Band& band, const MapOptions& map) {
 }
 
 std::vector<double> features(const Band& band, Feature feature, const MapOptions& map) {
+  if (feature == Feature::modulus) return features(band);
+  return features(band, feature, band_cells(band, map));
+}
+
+std::vector<double> features(const Band& band, Feature feature, const std::vector<std::uint32_t>& cells) {
   std::vector<double> f = features(band);
   if (feature == Feature::modulus) return f;
   if (band.points.size() != band.w.size()) throw std::invalid_argument("detect: band.points and band.w differ in size");
-  return residual_features(f, band.points, band_cells(band, map));
+  if (cells.size() != f.size()) throw std::invalid_argument("detect: cells do not hold one entry per coefficient");
+  return residual_features(f, band.points, cells);
 }
 
 double erfc_inv(double z) { return boost::math::erfc_inv(z); }
@@ -96,9 +102,7 @@ Detector::Detector(const Band& band, const DetectOptions& options) : options_(op
   if (band.points.size() != band.w.size())
     throw std::invalid_argument("detect: band.points and band.w differ in size");
   const std::vector<std::uint32_t> c = band_cells(band, options_.map);
-  std::vector<double> f = features(band);
-  if (options_.feature == Feature::residual) f = residual_features(f, band.points, c);
-  build(f, c);
+  build(features(band, options_.feature, c), c);
 }
 
 Detector::Detector(const std::vector<double>& f, const std::vector<std::uint32_t>& c, const DetectOptions& options)

@@ -1,10 +1,12 @@
 // The residual feature of the detector (docs/detection.md "Residual feature"): the modulus of a
-// coefficient minus the mean modulus of its k nearest application points in other map cells.
-// Exact k-nearest search on a uniform grid hashed by cell. See wm/detect.hpp.
+// coefficient minus the mean modulus of its k nearest application points in other map cells,
+// every point tied at the k-th distance included. Exact search on a uniform grid (points sorted
+// by grid cell), the 3×3×3 cells around each query first. See wm/detect.hpp.
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <stdexcept>
 #include <utility>
 #include <vector>
@@ -15,6 +17,15 @@
 namespace wm {
 
 namespace {
+
+// Distances within kTieTolerance × the points' extent of the k-th one count as ties (far above
+// the rounding of a normalized frame, ~1e-16, far below any real spacing of a mesh's points).
+constexpr double kTieTolerance = 1e-9;
+
+// The block searched first around a query's grid cell: the cells within this Chebyshev distance.
+constexpr std::int64_t kBlockRadius = 1;
+
+constexpr double kSideFactor = 1.0;
 
 constexpr std::int64_t kGridMax = (std::int64_t(1) << 20) - 1;  // grid coordinates in [0, 2^20)
 
@@ -45,9 +56,10 @@ public:
     }
     // Points lie on a surface: a grid cell of side 1.5·diag·√(k/n) holds about k of them.
     // Only the speed depends on this choice, never the result.
-    h_ = finite ? 1.5 * diag * std::sqrt(double(k) / double(finite)) : 1.0;
+    h_ = finite ? kSideFactor * diag * std::sqrt(double(k) / double(finite)) : 1.0;
     if (!(h_ > 0.0) || !std::isfinite(h_)) h_ = 1.0;
     if (diag / h_ > double(kGridMax)) h_ = diag / double(kGridMax);
+    delta_ = kTieTolerance * diag;
     std::vector<std::pair<std::uint64_t, std::uint32_t>> order;
     order.reserve(finite);
     for (std::size_t i = 0; i < n; ++i)
@@ -80,6 +92,8 @@ public:
     return {cell_coord(p[0], 0), cell_coord(p[1], 1), cell_coord(p[2], 2)};
   }
   double side() const { return h_; }
+  // δ of the tie rule: kTieTolerance × the largest extent of the points.
+  double tie_tolerance() const { return delta_; }
   double origin(int a) const { return origin_[a]; }
   std::int64_t extent(int a) const { return extent_[a]; }
 
@@ -113,58 +127,104 @@ private:
 
   double origin_[3] = {0, 0, 0};
   double h_ = 1.0;
+  double delta_ = 0.0;
   std::int64_t extent_[3] = {0, 0, 0};
   std::vector<std::uint64_t> keys_;
   std::vector<std::size_t> column_start_;
 };
 
-// The k best candidates of one query, kept sorted by (d², x, y, z, modulus): a total order on
-// distinct (point, modulus) pairs, so the selection is a function of the geometry alone.
-class Nearest {
+// The neighbours of one query: the k smallest squared distances seen so far (increasing), and
+// every candidate (squared distance, modulus) that may still lie within δ of the k-th distance.
+// N(i) = every candidate at distance ≤ d_k + δ, d_k the k-th smallest: tied points (a regular
+// grid) are all taken, whichever of them the last bits of the coordinates put first, so N(i)
+// does not depend on the pose or on the order of the points. Buffers are reused across queries.
+class Selection {
 public:
-  Nearest(const Grid& grid, std::size_t k) : g_(grid), k_(k), d2_(k + 1), slot_(k + 1) {}
-  void reset(const double* q) {
-    q_ = q;
+  Selection(std::size_t k, double delta) : k_(k), delta_(delta), top_(k) {}
+  void reset() {
     count_ = 0;
+    bound2_ = INFINITY;
+    list_.clear();
   }
-  void offer(std::size_t s) {
-    const double* p = &g_.xyz[3 * s];
-    const double dx = p[0] - q_[0], dy = p[1] - q_[1], dz = p[2] - q_[2];
-    const double d2 = dx * dx + dy * dy + dz * dz;
-    if (count_ == k_ && !less(d2, s, d2_[k_ - 1], slot_[k_ - 1])) return;
+  void offer(double d2, double f) {
+    if (d2 > bound2_) return;
+    list_.emplace_back(d2, f);
+    if (count_ == k_ && d2 >= top_[k_ - 1]) return;
     std::size_t at = count_ < k_ ? count_++ : k_ - 1;
-    while (at > 0 && less(d2, s, d2_[at - 1], slot_[at - 1])) {
-      d2_[at] = d2_[at - 1];
-      slot_[at] = slot_[at - 1];
+    while (at > 0 && d2 < top_[at - 1]) {
+      top_[at] = top_[at - 1];
       --at;
     }
-    d2_[at] = d2;
-    slot_[at] = s;
+    top_[at] = d2;
+    if (count_ == k_) bound2_ = square(std::sqrt(top_[k_ - 1]) + delta_);
   }
-  bool full() const { return count_ == k_; }
-  double worst_d2() const { return full() ? d2_[k_ - 1] : INFINITY; }
-  // Mean modulus of the selection, summed in selection order; `fallback` if it is empty.
-  double mean(double fallback) const {
-    if (count_ == 0) return fallback;
+  // Squared distance beyond which no candidate can enter N(i) any more.
+  double bound2() const { return bound2_; }
+  // k-th distance + δ (infinite while fewer than k candidates were seen).
+  double radius() const { return count_ == k_ ? std::sqrt(top_[k_ - 1]) + delta_ : INFINITY; }
+  // Mean modulus of N(i), summed in increasing order of modulus (the same sum for the same set,
+  // whatever the order the candidates came in), into `out`; false if there is no candidate.
+  bool mean(double& out) {
+    const double b2 = bound2();
+    values_.clear();
+    for (const auto& [d2, f] : list_)
+      if (d2 <= b2) values_.push_back(f);
+    if (values_.empty()) return false;
+    std::sort(values_.begin(), values_.end());
     double sum = 0.0;
-    for (std::size_t c = 0; c < count_; ++c) sum += g_.f[slot_[c]];
-    return sum / double(count_);
+    for (double f : values_) sum += f;
+    out = sum / double(values_.size());
+    return true;
   }
 
 private:
-  bool less(double da, std::size_t a, double db, std::size_t b) const {
-    if (da != db) return da < db;
-    const double* pa = &g_.xyz[3 * a];
-    const double* pb = &g_.xyz[3 * b];
-    for (int c = 0; c < 3; ++c)
-      if (pa[c] != pb[c]) return pa[c] < pb[c];
-    return g_.f[a] < g_.f[b];
-  }
-  const Grid& g_;
+  static double square(double x) { return x * x; }
   std::size_t k_, count_ = 0;
-  const double* q_ = nullptr;
-  std::vector<double> d2_;
-  std::vector<std::size_t> slot_;
+  double delta_, bound2_ = INFINITY;
+  std::vector<double> top_;
+  std::vector<std::pair<double, double>> list_;
+  std::vector<double> values_;
+};
+
+// The sorted points of the grid cells within Chebyshev distance kBlockRadius of one grid cell,
+// copied once (coordinates by axis) for all the queries of that cell, which are consecutive in
+// sorted order. The query's own column comes first, so that the nearest candidates come early.
+class Block {
+public:
+  // Fills the block around grid cell g unless it holds it already.
+  void load(const Grid& grid, const std::array<std::int64_t, 3>& g) {
+    if (loaded_ && g == g_) return;
+    loaded_ = true;
+    g_ = g;
+    for (auto* v : {&x, &y, &z, &f}) v->clear();
+    cell.clear();
+    const std::int64_t b = kBlockRadius;
+    const auto own = grid.column(g[0], g[1], g[2] - b, g[2] + b);
+    first_ = own.first;
+    append(grid, own);
+    for (std::int64_t gx = g[0] - b; gx <= g[0] + b; ++gx)
+      for (std::int64_t gy = g[1] - b; gy <= g[1] + b; ++gy)
+        if (gx != g[0] || gy != g[1]) append(grid, grid.column(gx, gy, g[2] - b, g[2] + b));
+  }
+  std::size_t size() const { return f.size(); }
+  // The entry of sorted point s, a point of the block's own grid cell.
+  std::size_t entry_of(std::size_t s) const { return s - first_; }
+  std::vector<double> x, y, z, f;
+  std::vector<std::uint64_t> cell;  // map cell (kNoCell as 2^32 − 1)
+
+private:
+  void append(const Grid& grid, std::pair<std::size_t, std::size_t> run) {
+    for (std::size_t j = run.first; j < run.second; ++j) {
+      x.push_back(grid.xyz[3 * j]);
+      y.push_back(grid.xyz[3 * j + 1]);
+      z.push_back(grid.xyz[3 * j + 2]);
+      f.push_back(grid.f[j]);
+      cell.push_back(grid.cell[j]);
+    }
+  }
+  bool loaded_ = false;
+  std::size_t first_ = 0;
+  std::array<std::int64_t, 3> g_{};
 };
 
 // Squared distance from v to the interval [a, b].
@@ -173,52 +233,108 @@ double gap2(double v, double a, double b) {
   return d * d;
 }
 
-// Mean modulus of the k nearest points to sorted point s whose map cell differs from its own:
-// shells of grid cells at Chebyshev distance r = 0, 1, 2, … (cells farther than the current k-th
-// distance skipped) until the k-th distance is within the distance from the query to the outside
-// of the cube searched (every nearer point has been seen), or a full scan once a shell would cost
-// more than that.
-double neighbour_mean(std::size_t s, const Grid& grid, Nearest& best) {
-  const double* q = &grid.xyz[3 * s];
-  best.reset(q);
-  const std::uint32_t own = grid.cell[s];
+// The search state of one query: sorted point s, its grid cell, the candidate test.
+struct Query {
+  const Grid& grid;
+  std::size_t s;
+  const double* q;
+  std::uint32_t own;
+  std::array<std::int64_t, 3> g;
+
+  bool candidate(std::size_t j) const { return j != s && (own == kNoCell || grid.cell[j] != own); }
+  double lo(int a, std::int64_t c) const { return grid.origin(a) + double(c) * grid.side(); }
+  double d2(const double* p) const {
+    const double dx = p[0] - q[0], dy = p[1] - q[1], dz = p[2] - q[2];
+    return dx * dx + dy * dy + dz * dz;
+  }
+  // Distance from q to the outside of the cube of grid cells at Chebyshev distance ≤ r (a side
+  // beyond the grid holds no point: it does not count).
+  double reach(std::int64_t r) const {
+    double out = INFINITY;
+    for (int a = 0; a < 3; ++a) {
+      if (g[a] - r > 0) out = std::min(out, q[a] - lo(a, g[a] - r));
+      if (g[a] + r < grid.extent(a)) out = std::min(out, lo(a, g[a] + r + 1) - q[a]);
+    }
+    return out;
+  }
+  // Every nearer candidate has been seen once the radius of N(i) is within reach(r).
+  bool done(const Selection& best, std::int64_t r) const {
+    const double out = reach(r);
+    return out == INFINITY || best.radius() <= out;
+  }
+};
+
+// Offers the candidates of the grid cells at Chebyshev distance exactly r from the query's
+// (cells whose nearest point is beyond the current bound skipped).
+void offer_shell(const Query& qu, std::int64_t r, Selection& best) {
+  const Grid& grid = qu.grid;
   auto offer_run = [&](std::pair<std::size_t, std::size_t> run) {
     for (std::size_t j = run.first; j < run.second; ++j)
-      if (j != s && (own == kNoCell || grid.cell[j] != own)) best.offer(j);
+      if (qu.candidate(j)) best.offer(qu.d2(&grid.xyz[3 * j]), grid.f[j]);
   };
-  const std::array<std::int64_t, 3> g = grid.coords(q);
-  const double h = grid.side();
-  auto lo = [&](int a, std::int64_t c) { return grid.origin(a) + double(c) * h; };
-  const std::int64_t rmax = std::max({grid.extent(0), grid.extent(1), grid.extent(2)});
-  for (std::int64_t r = 0; r <= rmax; ++r) {
-    if (r > 1 && double(2 * r + 1) * double(2 * r + 1) > double(grid.size())) {
-      best.reset(q);
-      offer_run({0, grid.size()});
-      break;
-    }
-    for (std::int64_t x = g[0] - r; x <= g[0] + r; ++x) {
-      const double dx2 = gap2(q[0], lo(0, x), lo(0, x + 1));
-      for (std::int64_t y = g[1] - r; y <= g[1] + r; ++y) {
-        const double dxy2 = dx2 + gap2(q[1], lo(1, y), lo(1, y + 1));
-        if (dxy2 > best.worst_d2()) continue;
-        if (std::abs(x - g[0]) == r || std::abs(y - g[1]) == r) {
-          offer_run(grid.column(x, y, g[2] - r, g[2] + r));
-        } else {
-          for (std::int64_t z : {g[2] - r, g[2] + r})
-            if (dxy2 + gap2(q[2], lo(2, z), lo(2, z + 1)) <= best.worst_d2()) offer_run(grid.column(x, y, z, z));
-        }
+  const std::array<std::int64_t, 3>& g = qu.g;
+  for (std::int64_t x = g[0] - r; x <= g[0] + r; ++x) {
+    const double dx2 = gap2(qu.q[0], qu.lo(0, x), qu.lo(0, x + 1));
+    for (std::int64_t y = g[1] - r; y <= g[1] + r; ++y) {
+      const double dxy2 = dx2 + gap2(qu.q[1], qu.lo(1, y), qu.lo(1, y + 1));
+      if (dxy2 > best.bound2()) continue;
+      if (std::abs(x - g[0]) == r || std::abs(y - g[1]) == r) {
+        offer_run(grid.column(x, y, g[2] - r, g[2] + r));
+      } else {
+        for (std::int64_t z : {g[2] - r, g[2] + r})
+          if (dxy2 + gap2(qu.q[2], qu.lo(2, z), qu.lo(2, z + 1)) <= best.bound2()) offer_run(grid.column(x, y, z, z));
       }
     }
-    // Distance from q to the outside of the cube of cells searched (a side beyond the grid holds
-    // no point: it does not count).
-    double reach = INFINITY;
-    for (int a = 0; a < 3; ++a) {
-      if (g[a] - r > 0) reach = std::min(reach, q[a] - lo(a, g[a] - r));
-      if (g[a] + r < grid.extent(a)) reach = std::min(reach, lo(a, g[a] + r + 1) - q[a]);
-    }
-    if (reach == INFINITY || (best.full() && best.worst_d2() <= reach * reach)) break;
   }
-  return best.mean(0.0);
+}
+
+// The fast path of neighbour_mean: N(i) from the block alone, in one pass (Selection over the
+// block's entries, the query itself and its map cell left out). False if the radius of N(i)
+// reaches outside the block (a nearer candidate may lie beyond it), or the block has no
+// candidate; `best` then holds the block's candidates for the search to go on.
+bool block_mean(const Query& qu, Block& block, Selection& best, double& mean) {
+  best.reset();
+  // The query's own entry is skipped by making its distance NaN (no comparison holds).
+  const std::size_t self = block.entry_of(qu.s);
+  const double own_x = block.x[self];
+  block.x[self] = std::numeric_limits<double>::quiet_NaN();
+  // Left out: entries of the query's map cell; none if it has no cell (no entry has cell 2^32).
+  const std::uint64_t excluded = qu.own == kNoCell ? std::uint64_t(1) << 32 : qu.own;
+  const double *x = block.x.data(), *y = block.y.data(), *z = block.z.data(), *f = block.f.data();
+  const std::uint64_t* c = block.cell.data();
+  for (std::size_t t = 0, nb = block.size(); t < nb; ++t) {
+    const double dx = x[t] - qu.q[0], dy = y[t] - qu.q[1], dz = z[t] - qu.q[2];
+    const double d2 = dx * dx + dy * dy + dz * dz;
+    if (d2 <= best.bound2() && c[t] != excluded) best.offer(d2, f[t]);
+  }
+  block.x[self] = own_x;
+  if (best.radius() > qu.reach(kBlockRadius)) return false;
+  return best.mean(mean);
+}
+
+// Mean modulus of N(i) for sorted point s (see Selection): first the block around its grid cell
+// (shared by the queries of that cell); if the radius of N(i) reaches beyond it, shells of grid
+// cells at Chebyshev distance r = kBlockRadius + 1, … until it does not, or a full scan once a
+// shell would cost more than that. 0 if there is no candidate at all.
+double neighbour_mean(std::size_t s, const Grid& grid, Block& block, Selection& best) {
+  const double* q = &grid.xyz[3 * s];
+  const Query qu{grid, s, q, grid.cell[s], grid.coords(q)};
+  // 1. The block.
+  block.load(grid, qu.g);
+  double mean = 0.0;
+  if (block_mean(qu, block, best, mean)) return mean;
+  // 2. Further shells while a nearer candidate may lie outside (best holds the block's).
+  const std::int64_t rmax = std::max({grid.extent(0), grid.extent(1), grid.extent(2)});
+  for (std::int64_t r = kBlockRadius; !qu.done(best, r) && r < rmax; ++r) {
+    if (double(2 * r + 3) * double(2 * r + 3) > double(grid.size())) {
+      best.reset();
+      for (std::size_t j = 0; j < grid.size(); ++j)
+        if (qu.candidate(j)) best.offer(qu.d2(&grid.xyz[3 * j]), grid.f[j]);
+      break;
+    }
+    offer_shell(qu, r + 1, best);
+  }
+  return best.mean(mean) ? mean : 0.0;
 }
 
 }  // namespace
@@ -238,9 +354,10 @@ std::vector<double> residual_features(const std::vector<double>& moduli, const s
   detail::parallel_for(
       blocks,
       [&](std::size_t b) {
-        Nearest best(grid, k);
+        Selection best(k, grid.tie_tolerance());
+        Block block;
         const std::size_t end = std::min(m, (b + 1) * detail::kBlock);
-        for (std::size_t s = b * detail::kBlock; s < end; ++s) r[grid.index[s]] = grid.f[s] - neighbour_mean(s, grid, best);
+        for (std::size_t s = b * detail::kBlock; s < end; ++s) r[grid.index[s]] = grid.f[s] - neighbour_mean(s, grid, block, best);
       },
       1);
   return r;

@@ -178,7 +178,7 @@ std::size_t add_tests(const std::vector<LevelBand>& vb, LevelTest mode, const De
   std::vector<std::uint32_t> all_c;
   for (const LevelBand& b : vb) {
     const std::vector<std::uint32_t> c = band_cells(b.band, o.map);
-    const std::vector<double> f = features(b.band, o.feature, o.map);
+    const std::vector<double> f = features(b.band, o.feature, c);
     Detector d(f, c, o);
     if (comb && d.n() > 0 && d.sigma() > 0.0) {
       const double scale = 1.0 / (double(d.n()) * d.sigma());

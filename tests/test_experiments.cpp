@@ -234,13 +234,10 @@ TEST_CASE("experiments QUICK: liris, the benchmark grid: invariances hold, simpl
     auto none = find(rows, {{"mesh", mesh}, {"attack", "none"}});
     CHECK(num(none, "rate") == 1);
     // Similarity, reorder and midpoint subdivision leave the detector's input unchanged up to
-    // the last bits of the normalized frame: z is the same on the blob. On the cube, whose
-    // regular grid has many neighbours at exactly equal distances, those last bits decide which
-    // of the tied points the residual feature takes (docs/detection.md): z agrees to 0.5 %.
-    const double tolerance = std::string(mesh) == "cube" ? 5e-3 : 1e-6;
+    // the last bits of the normalized frame, and the residual feature takes every neighbour tied
+    // at the k-th distance (the cube's regular grid), so z is the same on both meshes.
     for (const char* a : {"similarity", "reorder", "subdivide_midpoint"})
-      CHECK(num(find(rows, {{"mesh", mesh}, {"attack", a}}), "mean_z") ==
-            doctest::Approx(num(none, "mean_z")).epsilon(tolerance));
+      CHECK(num(find(rows, {{"mesh", mesh}, {"attack", a}}), "mean_z") == doctest::Approx(num(none, "mean_z")).epsilon(1e-6));
     CHECK(num(find(rows, {{"mesh", mesh}, {"attack", "unmarked"}}), "rate") == 0);
     auto simp = find(rows, {{"mesh", mesh}, {"attack", "simplify"}});
     CHECK(num(simp, "rate") == 0);

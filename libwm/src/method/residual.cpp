@@ -54,7 +54,7 @@ public:
       origin_[a] = finite ? lo[a] : 0.0;
       if (finite) diag = std::max(diag, hi[a] - lo[a]);
     }
-    // Points lie on a surface: a grid cell of side 1.5·diag·√(k/n) holds about k of them.
+    // Points lie on a surface: a grid cell of side kSideFactor·diag·√(k/n) holds about k of them.
     // Only the speed depends on this choice, never the result.
     h_ = finite ? kSideFactor * diag * std::sqrt(double(k) / double(finite)) : 1.0;
     if (!(h_ > 0.0) || !std::isfinite(h_)) h_ = 1.0;

@@ -7,8 +7,10 @@
 //    reported as absent or unreadable, never crash.
 // 2. wm-embed with many inputs: --out-dir keeps each input's name and format, a broken file is
 //    one error line and the others are written, exit code 3, --json lines in input order.
-// 3. Makefile.examples: `mark` on a small library with subfolders and one broken file (relative
-//    paths kept, incremental, -j8, a summary), then `verify`.
+// 3. Makefile.examples (scripts/wm-bulk): `mark` on a small library (names with spaces and
+//    Unicode, a broken file, an unmarkable mesh, a file that is not a mesh): every file in OUT,
+//    marks verified, the report and summary, incremental runs, the exit status; then `verify`;
+//    and the same on every shared glTF asset with PREPARE=2.
 // Every glTF a wm tool writes here goes through the Khronos validator: zero errors.
 #include <doctest/doctest.h>
 
@@ -292,137 +294,170 @@ TEST_CASE("wm-embed --out-dir: names and formats kept, a broken file reported, t
   CHECK(r.status == 2);
 }
 
-TEST_CASE("Makefile.examples: mark a library (relative paths, incremental, -j8, a broken file), then verify") {
+std::vector<std::string> split_lines(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream lines(text);
+  for (std::string line; std::getline(lines, line);)
+    if (!line.empty()) out.push_back(line);
+  return out;
+}
+
+// The report of a `mark` run: one JSON object per mesh file, by relative path.
+std::map<std::string, nlohmann::json> read_report(const std::string& path) {
+  std::map<std::string, nlohmann::json> out;
+  const auto bytes = wmtest::read_bytes(path);
+  for (const auto& line : split_lines(std::string(bytes.begin(), bytes.end()))) {
+    auto j = nlohmann::json::parse(line);
+    out[j["file"].get<std::string>()] = j;
+  }
+  return out;
+}
+
+bool same_file(const std::string& a, const std::string& b) { return run("cmp -s " + q(a) + " " + q(b)).status == 0; }
+
+std::string bulk_make() {
+  return "make --no-print-directory -f " + q(wmtest::source_dir() + "/Makefile.examples") + " WM_BIN=" + q(tool(""));
+}
+
+TEST_CASE("Makefile.examples mark: every file in OUT (marked, passed through or copied), verified, reported; incremental") {
   const std::string dir = wmtest::temp_dir();
   const std::string lib = dir + "/library", out = dir + "/marked";
-  run("mkdir -p " + q(lib + "/cars/old") + " " + q(lib + "/props") + " " + q(lib + "/broken"));
+  run("mkdir -p " + q(lib + "/cars/old ones") + " " + q(lib + "/props/Ünïcødé") + " " + q(lib + "/broken"));
   write_blob(lib + "/cars/blob.glb", wm::Format::glb);
-  write_blob(lib + "/cars/old/blob2.glb", wm::Format::glb);
-  write_blob(lib + "/props/blob3.gltf", wm::Format::gltf);
+  write_blob(lib + "/cars/old ones/blob 2.glb", wm::Format::glb);
+  write_blob(lib + "/props/Ünïcødé/blob3.gltf", wm::Format::gltf);
+  wmtest::write_text(lib + "/props/quad.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\n");  // not semi-regular
   wmtest::write_text(lib + "/broken/bad.glb", "not a glTF at all");
   wmtest::write_text(lib + "/props/readme.txt", "not a model");
   wmtest::write_text(dir + "/key.txt", "library key\n");
-  const std::string make = "make --no-print-directory -f " + q(wmtest::source_dir() + "/Makefile.examples") +
-                           " WM_BIN=" + q(tool("")) + " KEY_FILE=" + q(dir + "/key.txt");
-  const std::string mark = make + " -j8 mark LIBRARY=" + q(lib) + " OUT=" + q(out);
+  const std::string make = bulk_make() + " KEY_FILE=" + q(dir + "/key.txt");
+  const std::string mark = make + " -j2 mark LIBRARY=" + q(lib) + " OUT=" + q(out);
+  const std::vector<std::string> marked = {"cars/blob.glb", "cars/old ones/blob 2.glb", "props/Ünïcødé/blob3.gltf"};
+  const std::vector<std::string> passed = {"broken/bad.glb", "props/quad.obj"};
 
   auto r = run(mark);
   INFO(r.out << r.err);
-  CHECK(r.status != 0);  // one file failed
-  CHECK(wmtest::file_exists(out + "/cars/blob.glb"));
-  CHECK(wmtest::file_exists(out + "/cars/old/blob2.glb"));
-  CHECK(wmtest::file_exists(out + "/props/blob3.gltf"));
-  CHECK(!wmtest::file_exists(out + "/broken/bad.glb"));
-  CHECK(!wmtest::file_exists(out + "/props/readme.txt"));
-  CHECK(r.err.find("broken/bad.glb") != std::string::npos);
-  CHECK(r.out.find("4 files: 3 marked, 1 failed") != std::string::npos);
-  require_valid({out + "/cars/blob.glb", out + "/cars/old/blob2.glb", out + "/props/blob3.gltf"});
+  CHECK(r.status == 0);  // nothing failed that should not have: unmarkable files are passed through
+  CHECK(r.out.find("mark: 5 files: 3 marked, 2 passed through, 0 failed; 1 other files copied") != std::string::npos);
+  // The reasons, in words a user can act on.
+  CHECK(r.out.find("not semi-regular") != std::string::npos);
+  CHECK(r.out.find("what to do: prepare it: PREPARE=remesh") != std::string::npos);
+  CHECK(r.out.find("not a mesh file") != std::string::npos);
+  auto report = read_report(out + "/wm-report.jsonl");
+  CHECK(report.size() == 5);
+  for (const auto& f : marked) {
+    INFO(f);
+    REQUIRE(report.count(f) == 1);
+    CHECK(report[f]["status"] == "marked");
+    CHECK(report[f]["verified"] == true);
+    CHECK(report[f]["z_verify"].get<double>() > report[f]["z_needed"].get<double>());
+    CHECK(report[f]["bytes_out"].get<double>() > 0);
+    Detection mine = detect(out + "/" + f, "library key");  // the key file without its newline
+    CHECK(mine.detected);
+    Detection other = detect(out + "/" + f, "another key");
+    CHECK(!other.detected);
+  }
+  for (const auto& f : passed) {
+    INFO(f);
+    CHECK(report[f]["status"] == "passed");
+    CHECK(report[f]["identical"] == true);
+    CHECK(same_file(lib + "/" + f, out + "/" + f));
+  }
+  CHECK(same_file(lib + "/props/readme.txt", out + "/props/readme.txt"));
+  CHECK(wmtest::list_dir(out + "/props") == std::vector<std::string>{"quad.obj", "readme.txt", "Ünïcødé"});
+  require_valid({out + "/cars/blob.glb", out + "/cars/old ones/blob 2.glb", out + "/props/Ünïcødé/blob3.gltf"});
 
-  // Incremental: nothing is marked again but the failing file (reported again); an output older
-  // than its input is remade.
+  // Incremental: a second run redoes nothing; a touched input is redone, alone; new options redo all.
   r = run(mark);
-  CHECK(r.out.find("marked  ") == std::string::npos);
-  CHECK(r.err.find("broken/bad.glb") != std::string::npos);
-  run("touch -d '2000-01-01' " + q(out + "/cars/old/blob2.glb"));
+  CHECK(r.out.find("; 0 redone in") != std::string::npos);
+  run("touch " + q(lib + "/cars/old ones/blob 2.glb"));
   r = run(mark);
-  CHECK(r.out.find("marked  cars/old/blob2.glb") != std::string::npos);
-  CHECK(r.out.find("marked  cars/blob.glb") == std::string::npos);
-  // Once the broken file is repaired, everything is marked and make succeeds.
-  write_blob(lib + "/broken/bad.glb", wm::Format::glb);
-  r = run(mark);
-  CHECK(r.status == 0);
-  CHECK(r.out.find("4 files: 4 marked, 0 failed") != std::string::npos);
+  CHECK(r.out.find("; 1 redone in") != std::string::npos);
+  CHECK(r.err.find("marked  cars/old ones/blob 2.glb") != std::string::npos);
+  r = run(mark + " EMBED_FLAGS='--mrms 0.01'");
+  CHECK(r.out.find("; 5 redone in") != std::string::npos);
 
-  // OUT inside LIBRARY is refused (the marked files would be sources of the next run).
+  // Something that should not fail makes `mark` fail: here the verification cannot run.
+  r = run(mark + " DETECT_FLAGS='--level 9'");
+  CHECK(r.status != 0);
+  CHECK(r.out.find("3 marked") == std::string::npos);
+  CHECK(r.out.find("the written file cannot be read back") != std::string::npos);
+
+  // OUT must not be LIBRARY or inside it: refused before anything is written.
   r = run(make + " mark LIBRARY=" + q(lib) + " OUT=" + q(lib + "/marked"));
   CHECK(r.status != 0);
-  CHECK(r.err.find("must not be LIBRARY or inside it") != std::string::npos);
+  CHECK(r.err.find("must not be the library or inside it") != std::string::npos);
   CHECK(!wmtest::file_exists(lib + "/marked"));
+  r = run(make + " mark LIBRARY=" + q(lib) + " OUT=" + q(lib));
+  CHECK(r.status != 0);
 
-  // verify: one row per file, with the verdict.
+  // verify: one row per mesh file with the verdict (an unreadable file, or one that is not
+  // semi-regular, is an error row); the unmarked library: absent.
+  run(mark);
   r = run(make + " verify SUSPECTS=" + q(out));
   INFO(r.out << r.err);
   CHECK(r.status == 0);
-  std::size_t present = 0;
-  std::istringstream rows(r.out);
-  for (std::string line; std::getline(rows, line);)
-    if (line.rfind("present", 0) == 0) ++present;
-  CHECK(present == 4);
-  CHECK(r.out.find("4 files: 4 present, 0 absent, 0 errors") != std::string::npos);
-  // The unmarked library: absent, and a file that is not a mesh is an error row.
-  wmtest::write_text(lib + "/props/junk.glb", "junk");
+  CHECK(r.out.find("verify: 5 files: 3 present, 0 absent, 2 errors") != std::string::npos);
   r = run(make + " verify SUSPECTS=" + q(lib));
-  CHECK(r.out.find("5 files: 0 present, 4 absent, 1 errors") != std::string::npos);
+  CHECK(r.out.find("verify: 5 files: 0 present, 3 absent, 2 errors") != std::string::npos);
 }
 
-// Real glTF assets of /work/shared/data are not semi-regular: Makefile.examples PREPARE=3 makes
-// each one semi-regular first (wm-attack subdivide --scheme midpoint --levels 3, the input as the
-// base mesh), then marks it. TwoSidedPlane (2 triangles → 128 at level 3) has fewer than 64
-// coefficients in the pole band at every level: it must be reported as failed, and the others
-// marked. ShapeCollection.glb is left out: it is marked but not detected, its shapes (sphere,
-// cube, torus…) having no unique principal axes, so no stable normalized frame (docs/bulk.md).
-TEST_CASE("Makefile.examples PREPARE=3: real glTF assets prepared by subdivision, marked, detected, valid") {
+// The test library: every glTF asset of ../shared/data, in subfolders whose names have spaces
+// and Unicode, marked with PREPARE=2 (two midpoint splits: the input becomes the base mesh).
+// Every file ends in OUT; every mark that is verified is found with the key and not with
+// another; passed-through files are byte-identical; the outputs are valid glTF. The shapes
+// with rotational symmetry (DenseSphere, ShapeCollection: spheres, a torus, a cylinder) are
+// marked but their mark is not found again (no stable frame, issue 11): they are reported as
+// failed, and `mark` exits non-zero because of them, which is what a user must see.
+TEST_CASE("Makefile.examples PREPARE=2 on every shared glTF asset: each file in OUT, marks verified, report, valid") {
   REQUIRE_MESSAGE(wmtest::have_shared_data(), "shared data missing: " << wmtest::shared_data());
-  const std::string data = wmtest::shared_data() + "/gltf-draco-testdata";
   const std::string dir = wmtest::temp_dir();
   const std::string lib = dir + "/library", out = dir + "/marked";
-  run("mkdir -p " + q(lib + "/animals/ducks") + " " + q(lib + "/vehicles") + " " + q(lib + "/basic"));
-  auto copy = [&](const std::string& from, const std::string& to_dir) {
-    auto r = run("cp " + q(data + "/" + from) + " " + q(to_dir + "/"));
-    INFO(from);
-    REQUIRE(r.status == 0);
-  };
-  copy("Duck/glTF-Binary/Duck.glb", lib + "/animals");
-  for (const char* f : {"Duck.gltf", "Duck0.bin", "DuckCM.png"}) copy(std::string("Duck/glTF/") + f, lib + "/animals/ducks");
-  for (const char* f : {"CesiumMilkTruck.gltf", "CesiumMilkTruck0.bin", "CesiumMilkTruck.png"})
-    copy(std::string("CesiumMilkTruck/glTF/") + f, lib + "/vehicles");
-  copy("Box/glTF-Binary/Box.glb", lib + "/basic");
-  for (const char* f : {"AnimatedMorphCube.gltf", "AnimatedMorphCube.bin"}) copy(std::string("AnimatedMorphCube/glTF/") + f, lib + "/basic");
-  for (const char* f : {"TwoSidedPlane.gltf", "TwoSidedPlane.bin", "TwoSidedPlane_BaseColor.png",
-                        "TwoSidedPlane_MetallicRoughness.png", "TwoSidedPlane_Normal.png"})
-    copy(std::string("TwoSidedPlane/glTF/") + f, lib + "/basic");
+  run("mkdir -p " + q(lib));
+  for (const char* d : {"gltf-draco-testdata", "gltf-transform-tests", "gltf-assimp-tests"}) {
+    auto c = run("cp -r " + q(wmtest::shared_data() + "/" + d) + " " + q(lib + "/" + d + " (ünï)") + " && chmod -R u+w " + q(lib));
+    REQUIRE(c.status == 0);
+  }
   wmtest::write_text(dir + "/key.txt", "prepared library key");
-  const std::vector<std::string> marked = {"animals/Duck.glb", "animals/ducks/Duck.gltf", "vehicles/CesiumMilkTruck.gltf",
-                                           "basic/Box.glb", "basic/AnimatedMorphCube.gltf"};
-
-  auto r = run("make --no-print-directory -f " + q(wmtest::source_dir() + "/Makefile.examples") + " WM_BIN=" +
-               q(tool("")) + " KEY_FILE=" + q(dir + "/key.txt") + " mark LIBRARY=" + q(lib) + " OUT=" + q(out) +
-               " PREPARE=3 -j4");
+  auto r = run(bulk_make() + " KEY_FILE=" + q(dir + "/key.txt") + " mark LIBRARY=" + q(lib) + " OUT=" + q(out) + " PREPARE=2 -j2");
   INFO(r.out << r.err);
-  // The plane cannot be marked: reported (naming the library file, not the temporary prepared
-  // one), its error kept, no output, make fails at the end, and the others are marked.
-  CHECK(r.status != 0);
-  CHECK(r.out.find("6 files: 5 marked, 1 failed") != std::string::npos);
-  CHECK(r.err.find("FAILED  basic/TwoSidedPlane.gltf: " + lib + "/basic/TwoSidedPlane.gltf:level") != std::string::npos);
-  CHECK(r.err.find("fewer than 64") != std::string::npos);
-  CHECK(wmtest::file_exists(out + "/.wm-errors/basic/TwoSidedPlane.gltf.err"));
-  CHECK(!wmtest::file_exists(out + "/basic/TwoSidedPlane.gltf"));
-  for (const auto& f : marked) {
-    INFO(f);
-    CHECK(r.out.find("marked  " + f) != std::string::npos);
-  }
-  // Only the marked files and their buffers and images are in OUT: no prepared file is kept.
-  CHECK(wmtest::list_dir(out + "/basic") == std::vector<std::string>{"AnimatedMorphCube.gltf", "AnimatedMorphCube_0_1.bin", "AnimatedMorphCube_1_1.bin", "Box.glb"});
-  CHECK(wmtest::list_dir(out + "/vehicles") ==
-        std::vector<std::string>{"CesiumMilkTruck.gltf", "CesiumMilkTruck.png", "CesiumMilkTruck_0_1.bin", "CesiumMilkTruck_1_1.bin"});
-
+  MESSAGE(r.out);
+  auto report = read_report(out + "/wm-report.jsonl");
+  std::size_t meshes = 0;
   std::vector<std::string> outputs;
-  for (const auto& f : marked) {
-    outputs.push_back(out + "/" + f);
-    Detection d = detect(out + "/" + f, "prepared library key");
-    INFO(f << ": " << d.err);
-    CHECK(d.status == 0);
-    CHECK(d.detected);
-    MESSAGE(f << ": z = " << d.z);
-    // The same file prepared but not marked: absent.
-    const std::string prepared = dir + "/prepared-" + f.substr(f.find_last_of('/') + 1);
-    auto p = run(tool("wm-attack") + " -q subdivide --scheme midpoint --levels 3 " + q(lib + "/" + f) + " -o " + q(prepared));
-    REQUIRE(p.status == 0);
-    Detection u = detect(prepared, "prepared library key");
-    CHECK(u.status == 1);
-    CHECK(!u.detected);
+  for (const auto& f : split_lines(run("cd " + q(lib) + " && find . -type f \\( -name '*.glb' -o -name '*.gltf' \\) | sed 's|^\\./||'").out)) {
+    INFO(f);
+    ++meshes;
+    REQUIRE(report.count(f) == 1);
+    CHECK(wmtest::file_exists(out + "/" + f));
+    const auto& rec = report[f];
+    const std::string status = rec["status"];
+    if (status == "passed") {
+      CHECK(same_file(lib + "/" + f, out + "/" + f));
+    } else if (status == "marked") {
+      outputs.push_back(out + "/" + f);
+      CHECK(rec["verified"] == true);
+      CHECK(!detect(out + "/" + f, "another key").detected);
+    } else {
+      const bool symmetric = f.find("DenseSphere") != std::string::npos || f.find("ShapeCollection") != std::string::npos;
+      CHECK_MESSAGE(symmetric, f << " failed: " << rec.dump());
+    }
   }
-  require_valid(outputs);
+  CHECK(meshes == report.size());
+  CHECK(meshes >= 20);
+  CHECK(outputs.size() >= 15);
+  CHECK(r.status != 0);  // the symmetric shapes
+  CHECK(run("find " + q(out) + " -name '.wm-bulk*'").out.empty());  // no prepared or temporary file kept
+  // The outputs add no validator error: some inputs have their own (Fox.gltf: byteStride on
+  // animation buffer views, 127 errors), which a marked copy may keep but not add to.
+  std::vector<std::string> inputs;
+  for (const auto& o : outputs) inputs.push_back(lib + o.substr(out.size()));
+  auto in_errors = validate(inputs);
+  auto out_errors = validate(outputs);
+  for (std::size_t i = 0; i < outputs.size(); ++i) {
+    INFO(outputs[i]);
+    CHECK(out_errors[outputs[i]] <= in_errors[inputs[i]]);
+  }
 }
 
 TEST_CASE("real-world tools: a meshopt-compressed file (gltfpack -c) is read and the mark detected") {

@@ -14,6 +14,7 @@
 // Every glTF a wm tool writes here goes through the Khronos validator: zero errors.
 #include <doctest/doctest.h>
 
+#include <cstdio>
 #include <map>
 #include <set>
 #include <sstream>
@@ -458,6 +459,43 @@ TEST_CASE("Makefile.examples PREPARE=2 on every shared glTF asset: each file in 
     INFO(outputs[i]);
     CHECK(out_errors[outputs[i]] <= in_errors[inputs[i]]);
   }
+}
+
+// render-compare's figure: "rmse R (0-255), pixels differing P %".
+double render_rmse(const std::string& a, const std::string& b, const std::string& env = "") {
+  auto r = run(env + " " + q(wmtest::source_dir() + "/scripts/render-compare") + " " + q(a) + " " + q(b));
+  INFO(r.out << r.err);
+  REQUIRE(r.status == 0);
+  double rmse = -1.0;
+  REQUIRE(std::sscanf(r.out.c_str(), "rmse %lf", &rmse) == 1);
+  return rmse;
+}
+
+// An Avocado-like asset: the Duck quantized by gltf-transform (KHR_mesh_quantization:
+// normalized-integer positions, normals and UVs), prepared by two midpoint splits. The UVs of
+// the new vertices must be interpolated (not copied from one endpoint): the prepared file renders
+// like the input with the same fixed camera (f3d, textures on). Control: the same file rendered
+// without its texture differs by far more, so the figure does see the texture.
+TEST_CASE("Makefile.examples PREPARE on a quantized asset: renders like the input (fixed camera, image RMSE)") {
+  REQUIRE_MESSAGE(wmtest::have_shared_data(), "shared data missing: " << wmtest::shared_data());
+  REQUIRE_MESSAGE(run("command -v f3d && command -v xvfb-run").status == 0, "f3d/xvfb-run missing: run pipelines/setup.sh");
+  const std::string dir = wmtest::temp_dir();
+  const std::string quantized = dir + "/duck-q.glb", prepared = dir + "/duck-q2.glb", marked = dir + "/duck-q2m.glb";
+  auto r = run(npm_tool("gltf-transform") + " quantize " + q(wmtest::shared_data() + "/gltf-draco-testdata/Duck/glTF-Binary/Duck.glb") + " " + q(quantized));
+  REQUIRE(r.status == 0);
+  const auto bytes = wmtest::read_bytes(quantized);
+  REQUIRE(std::string(bytes.begin(), bytes.end()).find("KHR_mesh_quantization") != std::string::npos);
+  REQUIRE(run(tool("wm-attack") + " -q subdivide --scheme midpoint --levels 2 " + q(quantized) + " -o " + q(prepared)).status == 0);
+  REQUIRE(run(tool("wm-embed") + " -q --key " + q(kKey) + " " + q(prepared) + " -o " + q(marked)).status == 0);
+  const double prep = render_rmse(quantized, prepared);
+  const double mark = render_rmse(quantized, marked);
+  const double untextured = render_rmse(quantized, quantized, "F3D_FLAGS_B=--geometry-only");
+  MESSAGE("image RMSE (0-255) against the quantized input: prepared " << prep << ", prepared and marked " << mark
+                                                                     << ", the input without texture " << untextured);
+  CHECK(prep < 0.5);
+  CHECK(mark < 2.0);
+  CHECK(untextured > 10.0);
+  require_valid({prepared, marked});
 }
 
 TEST_CASE("real-world tools: a meshopt-compressed file (gltfpack -c) is read and the mark detected") {

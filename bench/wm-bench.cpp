@@ -228,7 +228,7 @@ void bench_reference(const wm::Mesh& mesh) {
   o.normalize = false;
   wm::Verdict v;
   double t_det = best_of(2, [&] {
-    wm::StreamDetector det(ref->resampled_stream(r, "suspect"), o);
+    wm::StreamDetector det(ref->resampled_stream(r, "suspect"), ref->hierarchy(), o);  // REF's hierarchy, not recovered again
     v = det.detect("bench key");
   });
   print_rate("detect on the resampled mesh (one key)", nf, t_det);

@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <limits>
 #include <cstdio>
@@ -1315,6 +1316,9 @@ TEST_CASE("hostile JSON: deep nesting and numbers beyond double range are InputE
   check_input_error([&] { read_bytes_doc(b3, "typed.gltf"); }, "typed.gltf", "primitive 0 of mesh 0");
 }
 
+// Not a speed test (those live in bench/): a bound that only a return of the quadratic face-array
+// growth can break (2,000 primitives took over 120 s with it, 0.3 s without), measured in CPU time
+// so that a loaded machine does not make it fail.
 TEST_CASE("many primitives sharing one index accessor: read in linear time") {
   // A 12×12 grid (288 triangles) drawn by P primitives that share its POSITION and index accessors.
   std::vector<std::uint8_t> bin;
@@ -1340,13 +1344,13 @@ TEST_CASE("many primitives sharing one index accessor: read in linear time") {
     j["bufferViews"] = Json::array({{{"buffer", 0}, {"byteLength", pos_bytes}},
                                     {{"buffer", 0}, {"byteOffset", pos_bytes}, {"byteLength", 2 * nidx}}});
     const std::vector<std::uint8_t> bytes = make_gltf(j, bin);
-    const auto t0 = std::chrono::steady_clock::now();
+    const std::clock_t t0 = std::clock();
     wm::Document d = read_bytes_doc(bytes);
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double seconds = double(std::clock() - t0) / CLOCKS_PER_SEC;  // CPU time of the process
     CHECK(d.mesh.num_faces() == std::size_t(primitives) * nidx / 3);
     MESSAGE(primitives << " primitives (" << bytes.size() / 1024 << " KiB, " << d.mesh.num_faces() << " faces): read in "
-                       << seconds << " s");
-    CHECK(seconds < 1.0);
+                       << seconds << " s of CPU");
+    CHECK(seconds < 10.0);
   }
 }
 

@@ -152,7 +152,7 @@ bool same_connectivity(const Mesh& a, const Mesh& b) {
 Comparison compare_meshes(const Mesh& a, const Mesh& b, const CompareOptions& o, const std::string& name_a,
                           const std::string& name_b) {
   if (o.samples == 0 || o.samples > kMaxSamples)
-    throw UsageError("--samples must be in [1, " + std::to_string(kMaxSamples) + "]");
+    throw UsageError("the number of samples must be in [1, " + std::to_string(kMaxSamples) + "]");
   if (!has_surface(a)) throw InputError(name_a, "", "no face of non-zero area: no surface to compare");
   if (!has_surface(b)) throw InputError(name_b, "", "no face of non-zero area: no surface to compare");
   Comparison r;

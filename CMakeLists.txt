@@ -240,6 +240,11 @@ if(WM_BUILD_TESTS)
   # Golden compatibility: files marked by 0.1.0 detected with the same figures (tests/golden/).
   wm_add_test(test_golden)
   add_dependencies(test_golden wm-detect)
+  # Faults (docs/reliability.md): the fuzz regressions replayed with the fuzz targets' code,
+  # concurrent writers of one .gltf, peak memory of the readers and the tools.
+  wm_add_test(test_faults)
+  target_include_directories(test_faults PRIVATE fuzz)
+  add_dependencies(test_faults wm-attack wm-embed wm-analyze)
 endif()
 
 # ---- fuzz targets (WM_FUZZ) -------------------------------------------------

@@ -856,35 +856,6 @@ TEST_CASE("special targets are written into or refused, never replaced; a replac
                                                          "null", "private.obj", "target.obj"});
 }
 
-TEST_CASE("8 concurrent writers of one .gltf: one consistent result, its .gltf and .bin from the same run") {
-  const std::string dir = wmtest::temp_dir();
-  REQUIRE(run(tool("wm-attack") + " reorder " + q(sample()) + " -o " + q(dir + "/in.glb")).status == 0);
-  REQUIRE(run(tool("wm-attack") + " reorder " + q(dir + "/in.glb") + " -o " + q(dir + "/in.gltf")).status == 0);
-  REQUIRE(wmtest::file_exists(dir + "/in.bin"));
-  // What each seed writes when alone.
-  std::vector<std::pair<std::vector<std::uint8_t>, std::vector<std::uint8_t>>> alone;
-  for (int s = 0; s < 8; ++s) {
-    const std::string d = dir + "/alone" + std::to_string(s);
-    REQUIRE(run(tool("wm-attack") + " noise --amplitude 0.1 --seed " + std::to_string(s) + " " + q(dir + "/in.gltf") +
-                " --out-dir " + q(d)).status == 0);
-    REQUIRE(wmtest::list_dir(d) == std::vector<std::string>{"in.gltf", "in_1.bin"});  // in.bin is the input's
-    alone.emplace_back(wmtest::read_bytes(d + "/in.gltf"), wmtest::read_bytes(d + "/in_1.bin"));
-  }
-  for (int round = 0; round < 5; ++round) {
-    CAPTURE(round);
-    std::string script;
-    for (int s = 0; s < 8; ++s)
-      script += tool("wm-attack") + " noise --amplitude 0.1 --seed " + std::to_string(s) + " " + q(dir + "/in.gltf") +
-                " --out-dir " + q(dir + "/race") + " --threads 1 &\n";
-    REQUIRE(bash(script + "wait").status == 0);
-    const auto gltf = wmtest::read_bytes(dir + "/race/in.gltf"), bin = wmtest::read_bytes(dir + "/race/in_1.bin");
-    bool consistent = false;
-    for (const auto& a : alone) consistent = consistent || (a.first == gltf && a.second == bin);
-    CHECK(consistent);
-    CHECK(wmtest::list_dir(dir + "/race") == std::vector<std::string>{"in.gltf", "in_1.bin"});
-  }
-}
-
 TEST_CASE("temporaries: removed on SIGTERM and SIGINT, named after target and tool, and a killed run's removed by the next") {
   const std::string dir = wmtest::temp_dir();
   const std::string in = blob();

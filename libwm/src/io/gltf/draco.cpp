@@ -13,6 +13,8 @@
 //
 // Edgebreaker renumbers points and faces: the new bytes decode in another order (the accessor
 // counts stay right; the mesh is the same). encode_draco checks the counts by decoding.
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -237,6 +239,66 @@ std::vector<double> attribute_values(const draco::Mesh& mesh, const draco::Point
   return values;
 }
 
+// ---- re-encoding: the work bounded before, the mesh checked after -----------------------------
+//
+// Draco's encoder entropy-codes every integer attribute (a quantized one, or one stored as
+// integers) with tables of one entry per possible symbol (ComputeShannonEntropy, the rANS
+// frequency table): after its wrap-around prediction a symbol is below the span of the integers,
+// so a B-bit quantization takes 2^B entries whatever the size of the mesh. Measured
+// (docs/reliability.md): 24 bits 82 MB and 0.3 s, 26 bits 269 MB, 28 bits 1 GB, 30 bits 4 GB and
+// 10 s of CPU; a 174-byte stream declaring 28-bit positions took 25 s under the sanitizers. Spans
+// beyond 2^kMaxSymbolBits are refused before encoding.
+constexpr int kMaxSymbolBits = 24;
+
+bool is_integer_type(draco::DataType t) {
+  return t == draco::DT_INT8 || t == draco::DT_UINT8 || t == draco::DT_INT16 || t == draco::DT_UINT16 ||
+         t == draco::DT_INT32 || t == draco::DT_UINT32 || t == draco::DT_BOOL;
+}
+
+// The bits of the symbols attribute i takes in Draco's encoder: its quantization, or for integers
+// stored losslessly the bits of their span.
+int symbol_bits(const draco::Mesh& mesh, int i, const Quantization& q) {
+  const draco::PointAttribute& a = *mesh.attribute(i);
+  if (q.bits > 0 || !is_integer_type(a.data_type())) return q.bits;
+  const std::vector<double> v = attribute_values(mesh, a);
+  if (v.empty()) return 0;
+  const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
+  return int(std::ceil(std::log2(*hi - *lo + 1)));
+}
+
+void check_encoder_work(const draco::Mesh& mesh, const std::vector<Quantization>& q, const std::string& file,
+                        const std::string& place) {
+  for (int i = 0; i < mesh.num_attributes(); ++i) {
+    const int bits = symbol_bits(mesh, i, q[std::size_t(i)]);
+    if (bits > kMaxSymbolBits)
+      throw OutputError(file, place, "Draco attribute " + std::to_string(mesh.attribute(i)->unique_id()) + " takes " +
+                                         std::to_string(bits) + "-bit symbols: re-encoding it needs tables of 2^" +
+                                         std::to_string(bits) + " entries in Draco's encoder; at most " +
+                                         std::to_string(kMaxSymbolBits) + " bits are supported");
+  }
+}
+
+std::size_t distinct_triples(const std::vector<double>& xyz) {
+  std::vector<std::array<double, 3>> t(xyz.size() / 3);
+  for (std::size_t i = 0; i < t.size(); ++i) t[i] = {xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]};
+  std::sort(t.begin(), t.end());
+  return std::size_t(std::unique(t.begin(), t.end()) - t.begin());
+}
+
+// The new positions must stay as distinct as they were: quantization is one grid for every point,
+// so two equal values stay equal, and fewer distinct decoded positions means that two different
+// points fell on one grid point. The reader would weld them and drop the triangles they share:
+// the mesh read back would not be the one written. Compared as sets, since Edgebreaker reorders
+// the points.
+void check_positions_kept(const std::vector<double>& values, const std::vector<double>& decoded, int bits,
+                          const std::string& file, const std::string& place) {
+  const std::size_t wanted = distinct_triples(values), got = distinct_triples(decoded);
+  if (got != wanted)
+    throw OutputError(file, place, std::to_string(wanted - got) + " of the " + std::to_string(wanted) +
+                                       " distinct new positions fall on a point of the " + std::to_string(bits) +
+                                       "-bit Draco grid that another one takes: the mesh would change");
+}
+
 }  // namespace
 
 DracoData decode_draco(const std::uint8_t* data, std::size_t size, int values_of, const std::string& file,
@@ -341,6 +403,7 @@ std::vector<std::uint8_t> encode_draco(const std::uint8_t* data, std::size_t siz
                                      reinterpret_cast<const std::uint8_t*>(out.data()) + out.size());
   };
 
+  check_encoder_work(*mesh, q, file, place);
   std::vector<std::uint8_t> bytes = encode(method, submethod);
   for (int attempt = 0; attempt < 2; ++attempt) {
     std::unique_ptr<draco::Mesh> check = decode_mesh(bytes.data(), bytes.size(), false, file, place);
@@ -348,6 +411,7 @@ std::vector<std::uint8_t> encode_draco(const std::uint8_t* data, std::size_t siz
       const int id = check->GetAttributeIdByUniqueId(position_id);
       if (id < 0) throw OutputError(file, place, "internal: Draco position attribute lost on encoding");
       decoded = attribute_values(*check, *check->attribute(id));
+      check_positions_kept(values, decoded, pq.bits, file, place);
       return bytes;
     }
     // Sequential encoding keeps the points as they are; try it once.

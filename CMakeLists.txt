@@ -35,6 +35,11 @@ endif()
 if(WM_SANITIZE)
   add_compile_options(-fsanitize=${WM_SANITIZE} -fno-omit-frame-pointer)
   add_link_options(-fsanitize=${WM_SANITIZE})
+  if(WM_SANITIZE MATCHES "undefined")
+    # Every UBSan report aborts (a test or a tool then fails), not only a message on stderr.
+    add_compile_options(-fno-sanitize-recover=undefined)
+    add_link_options(-fno-sanitize-recover=undefined)
+  endif()
 endif()
 # libFuzzer targets of fuzz/ (clang only, a build folder of its own: CC=clang CXX=clang++
 # cmake -B build-fuzz -DWM_FUZZ=ON -DWM_BUILD_TESTS=OFF -DWM_BUILD_BENCH=OFF; docs/reliability.md).
@@ -211,7 +216,7 @@ if(WM_BUILD_TESTS)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/consumer_test.sh ${CMAKE_CURRENT_BINARY_DIR}
                    ${CMAKE_CURRENT_SOURCE_DIR})
   set_tests_properties("package: examples/consumer builds against find_package(wm CONFIG) and marks a mesh"
-                       PROPERTIES RUN_SERIAL TRUE)
+                       PROPERTIES RUN_SERIAL TRUE LABELS package)
   # No function in libwm/, tools/ or bench/ over 120 lines (a long function reads as named steps).
   add_test(NAME "structure: no function over 120 lines"
            COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/function_lengths.py --max 120

@@ -97,6 +97,20 @@ Child executed(const std::vector<std::string>& argv) {
 
 std::string fuzz_dir() { return wmtest::source_dir() + "/fuzz/regressions"; }
 
+// Under AddressSanitizer (the sanitizer stage of .ci/run) peak memory includes its shadow memory
+// and its quarantine of freed blocks: the figures are printed, the memory bounds not checked.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kMemoryMeasured = false;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr bool kMemoryMeasured = false;
+#else
+constexpr bool kMemoryMeasured = true;
+#endif
+#else
+constexpr bool kMemoryMeasured = true;
+#endif
+
 }  // namespace
 
 // ---- fuzz regressions -------------------------------------------------------------------------
@@ -117,7 +131,7 @@ TEST_CASE("fuzz regressions: every input of fuzz/regressions/TARGET/ passes its 
       });
       CHECK(c.status == 0);
       CHECK(c.seconds < 20);                // the fuzz runs' timeout is 25 s per input
-      CHECK(c.peak_mib - base < 256);
+      if (kMemoryMeasured) CHECK(c.peak_mib - base < 256);
       MESSAGE(target << "/" << file.path().filename().string() << ": " << c.seconds << " s, "
                      << c.peak_mib - base << " MiB above the test process");
       ++replayed;
@@ -279,7 +293,7 @@ TEST_CASE("peak memory: each reader and the marking chain within the documented 
     MESSAGE("read " << s.format << ": " << size << " MiB in, peak " << used << " MiB above the test process = "
                     << used / size << " x the input, " << used * 1024 * 1024 / faces << " bytes per face");
     const Bound& b = bound.at(s.format);
-    CHECK(used <= b.per_input_byte * size + b.per_face * faces / (1024 * 1024) + kFixedMib);
+    if (kMemoryMeasured) CHECK(used <= b.per_input_byte * size + b.per_face * faces / (1024 * 1024) + kFixedMib);
   }
   // The chain, a process of its own: wm-embed reads, analyses, marks and writes the OBJ.
   const std::string blob = wmtest::source_dir() + "/data/blob.obj";
@@ -287,7 +301,7 @@ TEST_CASE("peak memory: each reader and the marking chain within the documented 
   REQUIRE(e.status == 0);
   const double size = input_mib({"OBJ", blob});
   MESSAGE("wm-embed OBJ -> OBJ: " << size << " MiB in, peak " << e.peak_mib << " MiB = " << e.peak_mib / size << " x the input");
-  CHECK(e.peak_mib <= 25 * size);
+  if (kMemoryMeasured) CHECK(e.peak_mib <= 25 * size);
 }
 
 TEST_CASE("peak memory: resource bombs are refused in a few MiB") {
@@ -296,7 +310,7 @@ TEST_CASE("peak memory: resource bombs are refused in a few MiB") {
   wmtest::write_text(dir + "/zero.gltf", R"({"asset":{"version":"2.0"},"buffers":[{"byteLength":4000000000,"uri":"/dev/zero"}]})");
   const Child z = executed({wmtest::tool("wm-analyze"), "--info", dir + "/zero.gltf"});
   CHECK(z.status == 3);
-  CHECK(z.peak_mib < 32);
+  if (kMemoryMeasured) CHECK(z.peak_mib < 32);
   MESSAGE("/dev/zero buffer URI: exit " << z.status << ", peak " << z.peak_mib << " MiB");
   // A 174-byte Draco stream of 28-bit positions: re-encoding it took 1 GB and 25 s in Draco's
   // encoder; refused before encoding (exit 4: the writer cannot store it).
@@ -305,7 +319,7 @@ TEST_CASE("peak memory: resource bombs are refused in a few MiB") {
                                                              wmfuzz::le32(drc.data() + 4)));
   const Child d = executed({wmtest::tool("wm-attack"), "scale", "--factor", "2", dir + "/bits28.glb", "-o", dir + "/out.glb"});
   CHECK(d.status == 4);
-  CHECK(d.peak_mib < 64);
+  if (kMemoryMeasured) CHECK(d.peak_mib < 64);
   CHECK(d.seconds < 5);
   CHECK(!wmtest::file_exists(dir + "/out.glb"));
   MESSAGE("28-bit Draco positions, re-encoded: exit " << d.status << ", peak " << d.peak_mib << " MiB, " << d.seconds << " s");

@@ -59,12 +59,15 @@ run_one() {
   local execs cov
   execs=$(grep -o 'stat::number_of_executed_units: [0-9]*' "$work/log" | tail -1 | grep -o '[0-9]*$' || true)
   cov=$(grep -o 'cov: [0-9]* ft: [0-9]*' "$work/log" | tail -1 || true)
-  if [ $status -ne 0 ] || ls "$work/artifacts/"* > /dev/null 2>&1; then
+  # libFuzzer also saves inputs slower than 10 s (slow-unit-*): wall time on a loaded machine, not
+  # a finding (a finding is a crash, leak, timeout or out-of-memory artifact); they are reported.
+  local slow; slow=$(ls "$work/artifacts/" | grep -c '^slow-unit-' || true)
+  if [ $status -ne 0 ] || ls "$work/artifacts/" | grep -qv '^slow-unit-'; then
     echo "$t: FAILED (exit $status) after ${execs:-?} executions; log $work/log; artifacts:" $(ls "$work/artifacts/")
     grep -m3 -E "ERROR|runtime error|wm fuzz finding" "$work/log" || true
     return 1
   fi
-  echo "$t: ok, ${execs:-?} executions in ${seconds} s, ${cov:-cov ?}, corpus $(ls "$work/corpus" | wc -l) new inputs"
+  echo "$t: ok, ${execs:-?} executions in ${seconds} s, ${cov:-cov ?}, corpus $(ls "$work/corpus" | wc -l) new inputs, $slow slow (> 10 s) inputs"
 }
 
 export -f run_one dict_of

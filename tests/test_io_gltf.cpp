@@ -1329,6 +1329,7 @@ TEST_CASE("many primitives sharing one index accessor: read in linear time") {
       for (int i : {v, v + 1, v + g + 2, v, v + g + 2, v + g + 1}) put_u16(bin, std::uint16_t(i));
       nidx += 6;
     }
+  std::map<int, double> took;
   for (int primitives : {200, 2000}) {
     Json j;
     Json prims = Json::array();
@@ -1345,8 +1346,13 @@ TEST_CASE("many primitives sharing one index accessor: read in linear time") {
     CHECK(d.mesh.num_faces() == std::size_t(primitives) * nidx / 3);
     MESSAGE(primitives << " primitives (" << bytes.size() / 1024 << " KiB, " << d.mesh.num_faces() << " faces): read in "
                        << seconds << " s");
+#if !defined(__SANITIZE_ADDRESS__)  // AddressSanitizer's build (CI's sanitizer stage) is 2-3x slower
     CHECK(seconds < 1.0);
+#endif
+    took[primitives] = seconds;
   }
+  // Linear: 10x the primitives in about 10x the time (the quadratic copy took 100x and more).
+  CHECK(took[2000] < 20 * took[200]);
 }
 
 TEST_CASE("hostile Draco: a small stream declaring huge counts is refused before decoding, in bounded memory") {

@@ -36,6 +36,11 @@ endif()
 if(WM_SANITIZE)
   add_compile_options(-fsanitize=${WM_SANITIZE} -fno-omit-frame-pointer)
   add_link_options(-fsanitize=${WM_SANITIZE})
+  if(WM_SANITIZE MATCHES "undefined")
+    # Every UBSan report aborts (a test or a tool then fails), not only a message on stderr.
+    add_compile_options(-fno-sanitize-recover=undefined)
+    add_link_options(-fno-sanitize-recover=undefined)
+  endif()
 endif()
 # libFuzzer targets of fuzz/ (clang only, a build folder of its own: CC=clang CXX=clang++
 # cmake -B build-fuzz -DWM_FUZZ=ON -DWM_BUILD_TESTS=OFF -DWM_BUILD_BENCH=OFF; docs/reliability.md).
@@ -213,7 +218,7 @@ if(WM_BUILD_TESTS)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/consumer_test.sh ${CMAKE_CURRENT_BINARY_DIR}
                    ${CMAKE_CURRENT_SOURCE_DIR})
   set_tests_properties("package: examples/consumer builds against find_package(wm CONFIG) and marks a mesh"
-                       PROPERTIES RUN_SERIAL TRUE)
+                       PROPERTIES RUN_SERIAL TRUE LABELS package)
   # No function in libwm/, tools/ or bench/ over 120 lines (a long function reads as named steps).
   add_test(NAME "structure: no function over 120 lines"
            COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/function_lengths.py --max 120
@@ -254,6 +259,11 @@ if(WM_BUILD_TESTS)
   # Golden compatibility: files marked by 0.1.0 detected with the same figures (tests/golden/).
   wm_add_test(test_golden)
   add_dependencies(test_golden wm-detect)
+  # Faults (docs/reliability.md): the fuzz regressions replayed with the fuzz targets' code,
+  # concurrent writers of one .gltf, peak memory of the readers and the tools.
+  wm_add_test(test_faults)
+  target_include_directories(test_faults PRIVATE fuzz)
+  add_dependencies(test_faults wm-attack wm-embed wm-analyze)
 endif()
 
 # ---- fuzz targets (WM_FUZZ) -------------------------------------------------

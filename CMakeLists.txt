@@ -219,6 +219,10 @@ if(WM_BUILD_TESTS)
                    ${CMAKE_CURRENT_SOURCE_DIR})
   set_tests_properties("package: examples/consumer builds against find_package(wm CONFIG) and marks a mesh"
                        PROPERTIES RUN_SERIAL TRUE LABELS package)
+  # ctest learns doctest's case names as a CMake list: a ';' in a name splits it, and the halves
+  # match no case, so the case would never run (and pass). None may have one.
+  add_test(NAME "structure: no test case name holds a semicolon"
+           COMMAND sh -c "! grep -n 'TEST_CASE(\"[^\"]*;' ${CMAKE_CURRENT_SOURCE_DIR}/tests/*.cpp")
   # No function in libwm/, tools/ or bench/ over 120 lines (a long function reads as named steps).
   add_test(NAME "structure: no function over 120 lines"
            COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/function_lengths.py --max 120

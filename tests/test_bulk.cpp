@@ -320,7 +320,7 @@ std::string bulk_make() {
   return "make --no-print-directory -f " + q(wmtest::source_dir() + "/Makefile.examples") + " WM_BIN=" + q(tool(""));
 }
 
-TEST_CASE("Makefile.examples mark: every file in OUT (marked, passed through or copied), verified, reported; incremental") {
+TEST_CASE("Makefile.examples mark: every file in OUT (marked, passed through or copied), verified, reported, incremental") {
   const std::string dir = wmtest::temp_dir();
   const std::string lib = dir + "/library", out = dir + "/marked";
   run("mkdir -p " + q(lib + "/cars/old ones") + " " + q(lib + "/props/Ünïcødé") + " " + q(lib + "/broken"));

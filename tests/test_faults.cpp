@@ -160,7 +160,7 @@ std::size_t staged_gltf(const std::string& dir) {
 // together, the 8 race for the folder at the same instant, and the result must be one writer's
 // .gltf with the same writer's .bin. Without the lock the writers publish while the test holds it
 // (and, racing, mix their files): the test fails on every round.
-TEST_CASE("8 concurrent writers of one .gltf: each waits for the folder's lock; released together, one consistent result") {
+TEST_CASE("8 concurrent writers of one .gltf: each waits for the folder's lock, released together, one consistent result") {
   const std::string dir = wmtest::temp_dir(), race = dir + "/race";
   const std::string attack = wmtest::tool("wm-attack");
   REQUIRE(wmtest::run(attack + " reorder " + q(wmtest::source_dir() + "/data/cube_subd.obj") + " -o " + q(dir + "/in.glb")).status == 0);

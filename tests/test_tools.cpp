@@ -816,7 +816,7 @@ TEST_CASE("wm-bench --version") {
 
 // ---- outputs that cannot clobber (issue 17) ------------------------------------------------
 
-TEST_CASE("special targets are written into or refused, never replaced; a replaced file keeps its mode") {
+TEST_CASE("special targets are written into or refused, never replaced, a replaced file keeps its mode") {
   const std::string dir = wmtest::temp_dir();
   const std::string in = sample();
   // Copies of /dev/null and /dev/full made with mknod (the tests run as root in CI).
@@ -991,7 +991,7 @@ TEST_CASE("an output equal to an input is refused unless --in-place, which repla
 
 // ---- one loop, one behaviour (issues 15 and 11) --------------------------------------------
 
-TEST_CASE("every tool: a bad input is reported, the others go on; the outputs do not depend on the thread count") {
+TEST_CASE("every tool: a bad input is reported, the others go on, the outputs do not depend on the thread count") {
   const std::string dir = wmtest::temp_dir();
   run("mkdir -p " + q(dir + "/in"));
   for (const char* n : {"a", "b", "c", "d"}) wmtest::write_bytes(dir + "/in/" + n + ".obj", wmtest::read_bytes(sample()));

@@ -78,7 +78,7 @@ TEST_CASE("wmc: golden stream (format version 2 must never change silently)") {
   CHECK(fnv1a(bytes) == 7438766419852298966ull);
 }
 
-TEST_CASE("wmc: a version-1 stream of wm 0.1.0 reads; written again as version 2 it is smaller and the same stream") {
+TEST_CASE("wmc: a version-1 stream of wm 0.1.0 reads, written again as version 2 it is smaller and the same stream") {
   std::ifstream f(std::string(WM_SOURCE_DIR) + "/tests/golden/marked.wmc", std::ios::binary);
   const std::vector<std::uint8_t> v1((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   REQUIRE(v1.size() > 16);

@@ -1,4 +1,4 @@
-# libFuzzer targets (WM_FUZZ=ON, clang only): one per reader, the Draco path, and the whole
+# libFuzzer targets (WM_FUZZ=ON, clang only): one per reader, the Draco and meshopt paths, and the whole
 # marking chain on PLY and GLB. docs/reliability.md says how to build and run them.
 set(WM_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
 function(wm_fuzz_target name source)
@@ -18,6 +18,7 @@ foreach(format obj ply off stl gltf glb)
   wm_fuzz_target(${format} read.cpp WM_FUZZ_FORMAT=${format})
 endforeach()
 wm_fuzz_target(draco draco.cpp)
+wm_fuzz_target(meshopt meshopt.cpp)
 wm_fuzz_target(wmc wmc.cpp)
 wm_fuzz_target(chain_ply chain.cpp WM_FUZZ_FORMAT=ply)
 wm_fuzz_target(chain_glb chain.cpp WM_FUZZ_FORMAT=glb)

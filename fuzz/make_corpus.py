@@ -6,6 +6,7 @@ variant each reader knows: OBJ with polygons, relative and slashed indices, vt/v
 continuation lines and comments; PLY ascii and binary in both byte orders, with lists, extra
 properties and triangle strips; OFF variants; ASCII and binary STL; glTF with a data URI and
 GLB (written by the built wm tools); Draco bitstreams taken from a GLB compressed by
+gltf-transform; EXT_meshopt_compression streams taken from GLBs compressed by gltfpack and
 gltf-transform; .wmc streams after each tool. Deterministic given the tools.
 Usage: python3 fuzz/make_corpus.py BUILD_DIR   (from the repository root)
 """
@@ -134,6 +135,47 @@ def draco_payload(glb):
     return struct.pack("<II", vcount, icount) + data
 
 
+MESHOPT_POSITIONS = {(5126, False, "NONE"): 0, (5126, False, "EXPONENTIAL"): 1, (5123, False, "NONE"): 2,
+                     (5122, True, "NONE"): 3}
+
+
+def meshopt_payload(glb):
+    """The two EXT_meshopt_compression streams of a one-primitive GLB, as the meshopt target's input:
+    layout flags (fuzz/targets.hpp meshopt_layout), counts, vertex-stream length, the streams."""
+    jlen = struct.unpack("<I", glb[12:16])[0]
+    doc = json.loads(glb[20:20 + jlen])
+    bin_start = 20 + jlen + 8
+    prim = doc["meshes"][0]["primitives"][0]
+
+    def stream(accessor):
+        acc = doc["accessors"][accessor]
+        ext = doc["bufferViews"][acc["bufferView"]]["extensions"]["EXT_meshopt_compression"]
+        start = bin_start + ext.get("byteOffset", 0)
+        return acc, ext, glb[start:start + ext["byteLength"]]
+
+    pacc, pext, vdata = stream(prim["attributes"]["POSITION"])
+    iacc, iext, idata = stream(prim["indices"])
+    flags = MESHOPT_POSITIONS[(pacc["componentType"], pacc.get("normalized", False), pext.get("filter", "NONE"))]
+    flags |= (4 if iext["mode"] == "INDICES" else 0) | (8 if iext["byteStride"] == 4 else 0)
+    return struct.pack("<BIII", flags, pacc["count"], iacc["count"], len(vdata)) + vdata + idata
+
+
+def meshopt_corpus(n, glb_path):
+    """gltfpack -c, -cc, -c -vpf (float positions, EXPONENTIAL filter) and gltf-transform meshopt of
+    one GLB: the whole files seed the glb target, their streams the meshopt target."""
+    variants = [("_c", ["gltfpack", "-c"]), ("_cc", ["gltfpack", "-cc"]), ("_cf", ["gltfpack", "-c", "-vpf"]),
+                ("_gt", ["gltf-transform", "meshopt"])]
+    for suffix, cmd in variants:
+        out = os.path.join(os.path.dirname(glb_path), n + suffix + ".glb")
+        args = [cmd[0], "-i", glb_path, "-o", out, *cmd[1:]] if cmd[0] == "gltfpack" else [*cmd, glb_path, out]
+        subprocess.run(["npx", "--no-install", *args], capture_output=True, check=True)
+        with open(out, "rb") as i:
+            mglb = i.read()
+        if n != "ico2":
+            put("glb", n + "_meshopt" + suffix + ".glb", mglb)
+        put("meshopt", n + suffix + ".mo", meshopt_payload(mglb))
+
+
 def main():
     tmp = "/tmp/wm-fuzz-corpus"
     os.makedirs(tmp, exist_ok=True)
@@ -167,6 +209,7 @@ def main():
             dglb = i.read()
         put("glb", n + "_draco.glb", dglb)
         put("draco", n + ".drc", draco_payload(dglb))
+        meshopt_corpus(n, os.path.join(tmp, n + ".glb"))
         src = os.path.join(tmp, n + ".ply")
         norm = tool("wm-normalize", src)
         put("wmc", n + "_normalized.wmc", norm)

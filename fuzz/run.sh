@@ -29,7 +29,7 @@ while getopts "t:j:b:x:" opt; do
 done
 shift $((OPTIND - 1))
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(obj ply off stl gltf glb draco wmc chain_ply chain_glb)
+[ ${#targets[@]} -gt 0 ] || targets=(obj ply off stl gltf glb draco meshopt wmc chain_ply chain_glb)
 
 dict_of() {
   case $1 in

@@ -1033,6 +1033,33 @@ TEST_CASE("OFF and STL: one grammar: the rewrite reads what the reader read (iss
   CHECK(o == "nOFF\n3\n4 2 0\n0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255\n1 1 0 9 9 9\n3 0 1 2 1 0 0\n3 1 3 2 0 1 0\n");
 }
 
+TEST_CASE("PLY: one grammar: the rewrite reads the reader's header and values (issue 15)") {
+  // An element without properties takes no bytes and no tokens: the reader accepts any count for
+  // it, and the rewrite, which parsed the file a second time, refused a count beyond the file's
+  // size with an internal error (exit 5). Header lines are kept as the reader split them (a CR
+  // before the newline, tabs, comments, obj_info), elements in their order.
+  const std::string head = "ply\r\nformat ascii 1.0\r\ncomment\tmade by hand\r\nobj_info x\r\nelement vertex 4\r\n"
+                           "property float x\r\nproperty float y\r\nproperty float z\r\nproperty uchar red\r\n"
+                           "element nothing 100000000\r\nelement material 1\r\nproperty list uchar short v\r\n"
+                           "element face 2\r\nproperty list uchar int vertex_indices\r\nend_header\r\n";
+  const std::string text = head + "0 0 0 1\n1 0 0 2\n0 1 0 3\n1 1 0 4\n2 -5 7\n3 0 1 2\n3 1 3 2\n";
+  const wm::Document doc = read_text(text, "g.ply");
+  REQUIRE(doc.mesh.num_faces() == 2);
+  const std::string o = to_string(wm::rewrite_document(doc, wm::identity_rewrite(doc)).bytes);
+  CHECK(o == "ply\nformat ascii 1.0\ncomment\tmade by hand\nobj_info x\nelement vertex 4\nproperty float x\n"
+             "property float y\nproperty float z\nproperty uchar red\nelement nothing 100000000\nelement material 1\n"
+             "property list uchar short v\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n"
+             "0 0 0 1\n1 0 0 2\n0 1 0 3\n1 1 0 4\n2 -5 7\n3 0 1 2\n3 1 3 2\n");
+  // Binary: the same element, with a count beyond 64 bits' worth of the file, and the rewrite
+  // reads back as the same mesh.
+  const Bytes ply = wmtest::read_bytes(wmtest::source_dir() + "/fuzz/regressions/ply/rewrite-element-without-properties.ply");
+  const wm::Document bin = wm::read_document(ply, "b.ply");
+  REQUIRE(bin.mesh.num_faces() > 0);
+  const wm::Document back = wm::read_document(wm::rewrite_document(bin, wm::identity_rewrite(bin)).bytes, "b.ply");
+  CHECK(back.mesh.faces == bin.mesh.faces);
+  CHECK(back.mesh.positions == bin.mesh.positions);
+}
+
 TEST_CASE("counts that promise more than the file holds, and counts beyond 64 bits, are refused") {
   // Each file is a few dozen bytes; a reader that allocated for its count first would ask for
   // gigabytes (the fuzz targets run with a 2 GB limit and would report it).

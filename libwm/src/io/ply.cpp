@@ -16,13 +16,15 @@
 #include <numeric>
 
 #include "io/formats.hpp"
+#include "io/ply.hpp"
 #include "io/text.hpp"
 #include "wm/error.hpp"
 
 namespace wm::io {
-namespace {
 
-using Ty = PlyType;
+// ---- types, header: the one grammar of io/ply.hpp -----------------------------------------
+
+namespace ply {
 
 std::size_t size_of(Ty t) {
   switch (t) {
@@ -39,8 +41,6 @@ std::size_t size_of(Ty t) {
 }
 bool is_integer(Ty t) { return t != Ty::f32 && t != Ty::f64; }
 
-bool type_from_name(std::string_view n, Ty& t) { return ply_type_from_name(n, t); }
-
 void integer_range(Ty t, double& lo, double& hi) {
   switch (t) {
     case Ty::i8: lo = -128, hi = 127; break;
@@ -53,90 +53,23 @@ void integer_range(Ty t, double& lo, double& hi) {
   }
 }
 
-// ---- binary scalars, in either byte order, independent of the host's ----------------------
-
-template <class U>
-U load_uint(const std::uint8_t* p, bool big) {
-  U u = 0;
-  constexpr std::size_t n = sizeof(U);
-  for (std::size_t i = 0; i < n; ++i) u = static_cast<U>(u | U(p[big ? n - 1 - i : i]) << (8 * i));
-  return u;
-}
-template <class U>
-void store_uint(std::uint8_t* p, U u, bool big) {
-  constexpr std::size_t n = sizeof(U);
-  for (std::size_t i = 0; i < n; ++i) p[big ? n - 1 - i : i] = static_cast<std::uint8_t>(u >> (8 * i));
+std::uint64_t Element::min_bytes() const {
+  std::uint64_t n = 0;
+  for (const Property& p : props) n += size_of(p.list ? p.count_type : p.type);
+  return n;
 }
 
-// Integer-typed value (list counts, indices). Not called for float types.
-long long load_int(const std::uint8_t* p, Ty t, bool big) {
-  switch (t) {
-    case Ty::i8: return static_cast<std::int8_t>(p[0]);
-    case Ty::u8: return p[0];
-    case Ty::i16: return static_cast<std::int16_t>(load_uint<std::uint16_t>(p, big));
-    case Ty::u16: return load_uint<std::uint16_t>(p, big);
-    case Ty::i32: return static_cast<std::int32_t>(load_uint<std::uint32_t>(p, big));
-    case Ty::u32: return load_uint<std::uint32_t>(p, big);
-    default: return 0;
-  }
+bool Element::fixed_size() const {
+  for (const Property& p : props)
+    if (p.list) return false;
+  return true;
 }
 
-double load_number(const std::uint8_t* p, Ty t, bool big) {
-  if (t == Ty::f32) {
-    std::uint32_t u = load_uint<std::uint32_t>(p, big);
-    float f;
-    std::memcpy(&f, &u, 4);
-    return f;
-  }
-  if (t == Ty::f64) {
-    std::uint64_t u = load_uint<std::uint64_t>(p, big);
-    double d;
-    std::memcpy(&d, &u, 8);
-    return d;
-  }
-  return static_cast<double>(load_int(p, t, big));
+int Element::find(const char* n) const {
+  for (std::size_t i = 0; i < props.size(); ++i)
+    if (props[i].name == n) return static_cast<int>(i);
+  return -1;
 }
-
-// ---- header -------------------------------------------------------------------------------
-
-struct Property {
-  std::string name;
-  bool list = false;
-  Ty count_type = Ty::u8;
-  Ty type = Ty::f32;
-};
-
-struct Element {
-  std::string name;
-  std::uint64_t count = 0;
-  std::vector<Property> props;
-  std::size_t line = 0;  // header line, for messages
-  // Smallest number of bytes (binary) or tokens (ascii) one item can take.
-  std::uint64_t min_bytes() const {
-    std::uint64_t n = 0;
-    for (const Property& p : props) n += size_of(p.list ? p.count_type : p.type);
-    return n;
-  }
-  bool fixed_size() const {
-    for (const Property& p : props)
-      if (p.list) return false;
-    return true;
-  }
-  int find(const char* n) const {
-    for (std::size_t i = 0; i < props.size(); ++i)
-      if (props[i].name == n) return static_cast<int>(i);
-    return -1;
-  }
-};
-
-enum class Encoding { ascii, little, big };
-
-struct Header {
-  Encoding encoding = Encoding::ascii;
-  std::vector<Element> elements;
-  std::size_t data = 0;          // byte offset of the first data byte
-  std::size_t data_line = 0;     // line number of the first data line (ascii)
-};
 
 Header parse_header(const Document& doc) {
   const char* b = reinterpret_cast<const char*>(doc.bytes.data());
@@ -154,6 +87,10 @@ Header parse_header(const Document& doc) {
     while (p < end && *p != '\n') ++p;
     const char* e = p;
     if (p < end) ++p;
+    {
+      const char* t = e > s && e[-1] == '\r' ? e - 1 : e;
+      h.lines.emplace_back(s, static_cast<std::size_t>(t - s));
+    }
     tok.clear();
     for (const char* q = s; q < e;) {
       while (q < e && (*q == ' ' || *q == '\t' || *q == '\r')) ++q;
@@ -197,16 +134,17 @@ Header parse_header(const Document& doc) {
     } else if (kw == "property") {
       if (h.elements.empty()) throw fail("property before any element");
       Property pr;
+      pr.line = line;
       if (tok.size() >= 2 && tok[1] == "list") {
         if (tok.size() != 5) throw fail("expected 'property list COUNT_TYPE TYPE NAME'");
         pr.list = true;
-        if (!type_from_name(tok[2], pr.count_type)) throw fail("unknown type '" + std::string(tok[2]) + "'");
+        if (!ply_type_from_name(tok[2], pr.count_type)) throw fail("unknown type '" + std::string(tok[2]) + "'");
         if (!is_integer(pr.count_type)) throw fail("a list count must have an integer type");
-        if (!type_from_name(tok[3], pr.type)) throw fail("unknown type '" + std::string(tok[3]) + "'");
+        if (!ply_type_from_name(tok[3], pr.type)) throw fail("unknown type '" + std::string(tok[3]) + "'");
         pr.name = std::string(tok[4]);
       } else {
         if (tok.size() != 3) throw fail("expected 'property TYPE NAME'");
-        if (!type_from_name(tok[1], pr.type)) throw fail("unknown type '" + std::string(tok[1]) + "'");
+        if (!ply_type_from_name(tok[1], pr.type)) throw fail("unknown type '" + std::string(tok[1]) + "'");
         pr.name = std::string(tok[2]);
       }
       h.elements.back().props.push_back(std::move(pr));
@@ -214,6 +152,56 @@ Header parse_header(const Document& doc) {
       throw fail("unknown PLY header line '" + std::string(kw) + "'");
     }
   }
+}
+
+}  // namespace ply
+
+namespace {
+
+using namespace ply;
+
+// ---- binary scalars, in either byte order, independent of the host's ----------------------
+
+template <class U>
+U load_uint(const std::uint8_t* p, bool big) {
+  U u = 0;
+  constexpr std::size_t n = sizeof(U);
+  for (std::size_t i = 0; i < n; ++i) u = static_cast<U>(u | U(p[big ? n - 1 - i : i]) << (8 * i));
+  return u;
+}
+template <class U>
+void store_uint(std::uint8_t* p, U u, bool big) {
+  constexpr std::size_t n = sizeof(U);
+  for (std::size_t i = 0; i < n; ++i) p[big ? n - 1 - i : i] = static_cast<std::uint8_t>(u >> (8 * i));
+}
+
+// Integer-typed value (list counts, indices). Not called for float types.
+long long load_int(const std::uint8_t* p, Ty t, bool big) {
+  switch (t) {
+    case Ty::i8: return static_cast<std::int8_t>(p[0]);
+    case Ty::u8: return p[0];
+    case Ty::i16: return static_cast<std::int16_t>(load_uint<std::uint16_t>(p, big));
+    case Ty::u16: return load_uint<std::uint16_t>(p, big);
+    case Ty::i32: return static_cast<std::int32_t>(load_uint<std::uint32_t>(p, big));
+    case Ty::u32: return load_uint<std::uint32_t>(p, big);
+    default: return 0;
+  }
+}
+
+double load_number(const std::uint8_t* p, Ty t, bool big) {
+  if (t == Ty::f32) {
+    std::uint32_t u = load_uint<std::uint32_t>(p, big);
+    float f;
+    std::memcpy(&f, &u, 4);
+    return f;
+  }
+  if (t == Ty::f64) {
+    std::uint64_t u = load_uint<std::uint64_t>(p, big);
+    double d;
+    std::memcpy(&d, &u, 8);
+    return d;
+  }
+  return static_cast<double>(load_int(p, t, big));
 }
 
 // ---- what the reader takes from the elements ------------------------------------------------
@@ -660,6 +648,99 @@ void read_ascii(Document& doc, const Header& h, const Plan& plan) {
 }
 
 }  // namespace
+
+// ---- every value, for the topology rewrite (io/ply.hpp) -----------------------------------
+
+namespace ply {
+namespace {
+
+[[noreturn]] void mismatch(const Document& doc) {
+  throw Error(doc.name, "", "internal: the PLY file does not match its document");
+}
+
+// The values of a binary PLY: the reader's loaders (load_int for list counts, load_number for
+// values), every read bounded by the file.
+void binary_values(const Document& doc, const Header& h, std::vector<Values>& out) {
+  const std::uint8_t* d = doc.bytes.data();
+  const std::size_t size = doc.bytes.size();
+  const bool big = h.encoding == Encoding::big;
+  std::size_t pos = h.data;
+  auto take = [&](Ty t) {
+    if (size_of(t) > size - pos) mismatch(doc);
+    const double x = load_number(d + pos, t, big);
+    pos += size_of(t);
+    return x;
+  };
+  for (std::size_t e = 0; e < h.elements.size(); ++e) {
+    const Element& el = h.elements[e];
+    if (el.props.empty()) continue;
+    if (el.count > (size - pos) / el.min_bytes()) mismatch(doc);
+    Values& v = out[e];
+    v.start.reserve(std::size_t(el.count) + 1);
+    for (std::uint64_t i = 0; i < el.count; ++i) {
+      for (const Property& pr : el.props) {
+        if (!pr.list) {
+          v.vals.push_back(take(pr.type));
+          continue;
+        }
+        if (size_of(pr.count_type) > size - pos) mismatch(doc);
+        const long long n = load_int(d + pos, pr.count_type, big);
+        pos += size_of(pr.count_type);
+        if (n < 0 || std::uint64_t(n) > (size - pos) / size_of(pr.type)) mismatch(doc);
+        v.vals.push_back(double(n));
+        for (long long k = 0; k < n; ++k) v.vals.push_back(take(pr.type));
+      }
+      v.start.push_back(v.vals.size());
+    }
+  }
+}
+
+// The values of an ASCII PLY: the reader's tokenizer (AsciiTokens), list counts as integers
+// (parse_int64), every other value as a number (parse_double).
+void ascii_values(const Document& doc, const Header& h, std::vector<Values>& out) {
+  const char* b = reinterpret_cast<const char*>(doc.bytes.data());
+  AsciiTokens in{b, b + h.data, b + doc.bytes.size(), h.data_line};
+  std::string_view t;
+  auto number = [&] {
+    double x;
+    if (!in.next(t) || !parse_double(t, x)) mismatch(doc);
+    return x;
+  };
+  for (std::size_t e = 0; e < h.elements.size(); ++e) {
+    const Element& el = h.elements[e];
+    if (el.props.empty()) continue;
+    // Every value takes a token and a separator.
+    if (el.count > (doc.bytes.size() - h.data + 1) / (2 * el.props.size())) mismatch(doc);
+    Values& v = out[e];
+    v.start.reserve(std::size_t(el.count) + 1);
+    for (std::uint64_t i = 0; i < el.count; ++i) {
+      for (const Property& pr : el.props) {
+        if (!pr.list) {
+          v.vals.push_back(number());
+          continue;
+        }
+        long long n;
+        if (!in.next(t) || !parse_int64(t, n) || n < 0 || std::uint64_t(n) > std::uint64_t(in.end - in.p)) mismatch(doc);
+        v.vals.push_back(double(n));
+        for (long long k = 0; k < n; ++k) v.vals.push_back(number());
+      }
+      v.start.push_back(v.vals.size());
+    }
+  }
+}
+
+}  // namespace
+
+std::vector<Values> read_values(const Document& doc, const Header& h) {
+  std::vector<Values> out(h.elements.size());
+  if (h.encoding == Encoding::ascii)
+    ascii_values(doc, h, out);
+  else
+    binary_values(doc, h, out);
+  return out;
+}
+
+}  // namespace ply
 
 void read_ply(Document& doc) {
   const Header h = parse_header(doc);

@@ -732,9 +732,13 @@ ComponentResult invert_component_relaxed(const ComponentTask& t, Crawler& crawle
   }
   const std::size_t pick = choose_candidate(t, cands, cr.report);
   const std::vector<double>& e = cr.report.energies;
-  if (!choice && cands.size() > 1 && !(e[0] <= t.opt.ambiguity_ratio * e[1]))
-    return failed(std::move(cr), str(cands.size()) + " valid labelings whose mean wavelet energies (" + fmt(e[0]) +
-                                     ", " + fmt(e[1]) + ") are too close to choose");
+  if (!choice && cands.size() > 1 && !(e[0] <= t.opt.ambiguity_ratio * e[1])) {
+    // The reason first: `failed` takes cr by value, and its argument may be moved before the
+    // reason reads e (clang moves first: a null reference, fuzz_chain_ply).
+    std::string reason = str(cands.size()) + " valid labelings whose mean wavelet energies (" + fmt(e[0]) + ", " +
+                         fmt(e[1]) + ") are too close to choose";
+    return failed(std::move(cr), reason);
+  }
   const Hypothesis& h = cands[pick];
   const double cov = 4.0 * double(h.central.size()) / double(t.cn);
   if (cov < t.opt.min_coverage)

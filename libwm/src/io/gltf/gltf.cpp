@@ -603,6 +603,29 @@ std::string unique_uri(const std::string& wanted, const std::set<std::string>& t
   }
 }
 
+// A clamp can make distinct new positions of an accessor equal: the reader would weld them and
+// drop the faces between them (fuzz_meshopt, docs/reliability.md). Refused, as the Draco writer
+// refuses a grid that merges points.
+void require_distinct_after_clamp(const Document& doc, const PositionSource& s, const std::vector<double>& positions,
+                                  const std::vector<double>& raw) {
+  std::vector<std::size_t> order(s.count);
+  for (std::size_t e = 0; e < s.count; ++e) order[e] = e;
+  auto raw_less = [&](std::size_t a, std::size_t b) {
+    return std::lexicographical_compare(&raw[3 * a], &raw[3 * a + 3], &raw[3 * b], &raw[3 * b + 3]);
+  };
+  std::sort(order.begin(), order.end(), raw_less);
+  for (std::size_t i = 1; i < order.size(); ++i) {
+    const std::size_t a = order[i - 1], b = order[i];
+    if (raw_less(a, b)) continue;
+    const double* pa = &positions[3 * std::size_t(doc.welded_of_source[s.first + a])];
+    const double* pb = &positions[3 * std::size_t(doc.welded_of_source[s.first + b])];
+    if (std::equal(pa, pa + 3, pb)) continue;
+    throw OutputError(doc.name, gltf::place_of("accessor", s.accessor),
+                      "elements " + std::to_string(a) + " and " + std::to_string(b) + " have distinct new positions that "
+                      "fall on one point once clamped to the range of " + s.storage.kind);
+  }
+}
+
 // The new positions of one accessor as raw component values (count × 3); coordinates beyond the
 // range of an integer type are clamped to it, with a warning.
 std::vector<double> raw_positions(const Document& doc, const PositionSource& s, const std::vector<double>& positions,
@@ -617,6 +640,7 @@ std::vector<double> raw_positions(const Document& doc, const PositionSource& s, 
                           "the new position of element " + std::to_string(e) + " cannot be stored as " +
                               s.storage.kind + " (not finite)");
     }
+  if (clamped) require_distinct_after_clamp(doc, s, positions, raw);
   if (clamped)
     warnings.push_back(doc.name + ":" + gltf::place_of("accessor", s.accessor) + ": " + std::to_string(clamped) +
                        " coordinates beyond the range of " + s.storage.kind +

@@ -437,10 +437,13 @@ class BinaryReader {
                           " vertices; " + at_byte(at) + ")");
   }
 
-  // A face element of one property, `list uchar int|uint vertex_indices`, little endian.
+  // A face element of one property, `list uchar int|uint vertex_indices`, little endian. A list
+  // of another name goes the general way, which refuses it (the fast path used to take it, and
+  // the rewrite, which looks the list up by name, failed: fuzz_ply).
   bool is_plain_triangles(const Element& e) const {
     if (big_ || e.props.size() != 1) return false;
     const Property& pr = e.props[0];
+    if (pr.name != "vertex_indices" && pr.name != "vertex_index") return false;
     return pr.list && pr.count_type == Ty::u8 && (pr.type == Ty::i32 || pr.type == Ty::u32);
   }
 

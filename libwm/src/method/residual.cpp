@@ -5,7 +5,9 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
 #include <utility>
@@ -68,14 +70,15 @@ public:
     const std::size_t m = order.size();
     keys_.resize(m);
     index.resize(m);
-    xyz.resize(3 * m);
-    f.resize(m);
+    for (auto* v : {&x, &y, &z, &f}) v->resize(m);
     cell.resize(m);
     for (std::size_t s = 0; s < m; ++s) {
       const std::uint32_t i = order[s].second;
       keys_[s] = order[s].first;
       index[s] = i;
-      for (int a = 0; a < 3; ++a) xyz[3 * s + a] = points[3 * std::size_t(i) + a];
+      x[s] = points[3 * std::size_t(i)];
+      y[s] = points[3 * std::size_t(i) + 1];
+      z[s] = points[3 * std::size_t(i) + 2];
       f[s] = moduli[i];
       cell[s] = cells[i];
     }
@@ -91,29 +94,42 @@ public:
   std::array<std::int64_t, 3> coords(const double* p) const {
     return {cell_coord(p[0], 0), cell_coord(p[1], 1), cell_coord(p[2], 2)};
   }
+  // The grid cell of sorted point s (from its sort key: the same as coords of its point).
+  std::array<std::int64_t, 3> coords_of(std::size_t s) const {
+    const std::uint64_t k = keys_[s];
+    return {std::int64_t(k >> 40), std::int64_t((k >> 20) & 0xFFFFF), std::int64_t(k & 0xFFFFF)};
+  }
   double side() const { return h_; }
   // δ of the tie rule: kTieTolerance × the largest extent of the points.
   double tie_tolerance() const { return delta_; }
   double origin(int a) const { return origin_[a]; }
   std::int64_t extent(int a) const { return extent_[a]; }
 
-  // The run [first, last) of the sorted points in grid cells (x, y, z0…z1) (clipped to the grid).
-  std::pair<std::size_t, std::size_t> column(std::int64_t x, std::int64_t y, std::int64_t z0, std::int64_t z1) const {
-    if (x < 0 || x > extent_[0] || y < 0 || y > extent_[1]) return {0, 0};
+  // The run [first, last) of the sorted points in grid cells (gx, gy, z0…z1) (clipped to the grid).
+  std::pair<std::size_t, std::size_t> column(std::int64_t gx, std::int64_t gy, std::int64_t z0, std::int64_t z1) const {
+    if (gx < 0 || gx > extent_[0] || gy < 0 || gy > extent_[1]) return {0, 0};
     z0 = std::max<std::int64_t>(z0, 0);
     z1 = std::min(z1, extent_[2]);
     if (z0 > z1) return {0, 0};
-    const std::size_t c = std::size_t(x) * (std::size_t(extent_[1]) + 1) + std::size_t(y);
+    const std::size_t c = std::size_t(gx) * (std::size_t(extent_[1]) + 1) + std::size_t(gy);
     std::size_t b = column_start_[c], e = column_start_[c + 1];
-    const std::uint64_t first = key({x, y, z0}), last = key({x, y, z1});
-    while (b < e && keys_[b] < first) ++b;  // columns are short: a few grid cells of a surface
-    while (e > b && keys_[e - 1] > last) --e;
-    return {b, e};
+    const std::uint64_t first = key({gx, gy, z0}), last = key({gx, gy, z1});
+    const auto begin = keys_.begin();
+    const auto lo = std::lower_bound(begin + std::ptrdiff_t(b), begin + std::ptrdiff_t(e), first);
+    const auto hi = std::upper_bound(lo, begin + std::ptrdiff_t(e), last);
+    return {std::size_t(lo - begin), std::size_t(hi - begin)};
   }
 
-  // In sorted order: the original index, coordinates, modulus and map cell of each point.
+  // Squared distance from q to sorted point j (the one formula of the search: ties are decided
+  // on these exact numbers).
+  double d2(std::size_t j, const double* q) const {
+    const double dx = x[j] - q[0], dy = y[j] - q[1], dz = z[j] - q[2];
+    return dx * dx + dy * dy + dz * dz;
+  }
+
+  // In sorted order: the original index, coordinates (by axis), modulus and map cell of each point.
   std::vector<std::uint32_t> index;
-  std::vector<double> xyz, f;
+  std::vector<double> x, y, z, f;
   std::vector<std::uint32_t> cell;
 
 private:
@@ -133,58 +149,9 @@ private:
   std::vector<std::size_t> column_start_;
 };
 
-// The neighbours of one query: the k smallest squared distances seen so far (increasing), and
-// every candidate (squared distance, modulus) that may still lie within δ of the k-th distance.
-// N(i) = every candidate at distance ≤ d_k + δ, d_k the k-th smallest: tied points (a regular
-// grid) are all taken, whichever of them the last bits of the coordinates put first, so N(i)
-// does not depend on the pose or on the order of the points. Buffers are reused across queries.
-class Selection {
-public:
-  Selection(std::size_t k, double delta) : k_(k), delta_(delta), top_(k) {}
-  void reset() {
-    count_ = 0;
-    bound2_ = INFINITY;
-    list_.clear();
-  }
-  void offer(double d2, double f) {
-    if (d2 > bound2_) return;
-    list_.emplace_back(d2, f);
-    if (count_ == k_ && d2 >= top_[k_ - 1]) return;
-    std::size_t at = count_ < k_ ? count_++ : k_ - 1;
-    while (at > 0 && d2 < top_[at - 1]) {
-      top_[at] = top_[at - 1];
-      --at;
-    }
-    top_[at] = d2;
-    if (count_ == k_) bound2_ = square(std::sqrt(top_[k_ - 1]) + delta_);
-  }
-  // Squared distance beyond which no candidate can enter N(i) any more.
-  double bound2() const { return bound2_; }
-  // k-th distance + δ (infinite while fewer than k candidates were seen).
-  double radius() const { return count_ == k_ ? std::sqrt(top_[k_ - 1]) + delta_ : INFINITY; }
-  // Mean modulus of N(i), summed in increasing order of modulus (the same sum for the same set,
-  // whatever the order the candidates came in), into `out`; false if there is no candidate.
-  bool mean(double& out) {
-    const double b2 = bound2();
-    values_.clear();
-    for (const auto& [d2, f] : list_)
-      if (d2 <= b2) values_.push_back(f);
-    if (values_.empty()) return false;
-    std::sort(values_.begin(), values_.end());
-    double sum = 0.0;
-    for (double f : values_) sum += f;
-    out = sum / double(values_.size());
-    return true;
-  }
-
-private:
-  static double square(double x) { return x * x; }
-  std::size_t k_, count_ = 0;
-  double delta_, bound2_ = INFINITY;
-  std::vector<double> top_;
-  std::vector<std::pair<double, double>> list_;
-  std::vector<double> values_;
-};
+// Two doubles, one SSE2 register where there is one: the distances of a block are computed two
+// at a time with exactly the operations of Grid::d2 (the same numbers, bit for bit).
+typedef double Pair __attribute__((vector_size(16)));
 
 // The sorted points of the grid cells within Chebyshev distance kBlockRadius of one grid cell,
 // copied once (coordinates by axis) for all the queries of that cell, which are consecutive in
@@ -196,35 +163,159 @@ public:
     if (loaded_ && g == g_) return;
     loaded_ = true;
     g_ = g;
-    for (auto* v : {&x, &y, &z, &f}) v->clear();
-    cell.clear();
+    // The runs of the 3×3 columns (z within kBlockRadius), the query's own column first.
     const std::int64_t b = kBlockRadius;
-    const auto own = grid.column(g[0], g[1], g[2] - b, g[2] + b);
-    first_ = own.first;
-    append(grid, own);
+    std::size_t count = 0, runs = 0;
+    runs_[runs++] = grid.column(g[0], g[1], g[2] - b, g[2] + b);
     for (std::int64_t gx = g[0] - b; gx <= g[0] + b; ++gx)
       for (std::int64_t gy = g[1] - b; gy <= g[1] + b; ++gy)
-        if (gx != g[0] || gy != g[1]) append(grid, grid.column(gx, gy, g[2] - b, g[2] + b));
+        if (gx != g[0] || gy != g[1]) runs_[runs++] = grid.column(gx, gy, g[2] - b, g[2] + b);
+    for (const auto& [first, last] : runs_) count += last - first;
+    first_ = runs_[0].first;
+    for (auto* v : {&x, &y, &z, &f}) v->resize(count);
+    cell.resize(count);
+    d2.resize(count + 1);
+    std::size_t t = 0;
+    for (const auto& [first, last] : runs_)
+      for (std::size_t j = first; j < last; ++j, ++t) {
+        x[t] = grid.x[j];
+        y[t] = grid.y[j];
+        z[t] = grid.z[j];
+        f[t] = grid.f[j];
+        cell[t] = grid.cell[j];
+      }
   }
   std::size_t size() const { return f.size(); }
   // The entry of sorted point s, a point of the block's own grid cell.
   std::size_t entry_of(std::size_t s) const { return s - first_; }
-  std::vector<double> x, y, z, f;
-  std::vector<std::uint64_t> cell;  // map cell (kNoCell as 2^32 − 1)
-
-private:
-  void append(const Grid& grid, std::pair<std::size_t, std::size_t> run) {
-    for (std::size_t j = run.first; j < run.second; ++j) {
-      x.push_back(grid.xyz[3 * j]);
-      y.push_back(grid.xyz[3 * j + 1]);
-      z.push_back(grid.xyz[3 * j + 2]);
-      f.push_back(grid.f[j]);
-      cell.push_back(grid.cell[j]);
+  // d2[t] = squared distance from q to entry t (Grid::d2's formula), two entries at a time.
+  void distances(const double* q) {
+    const std::size_t n = size();
+    const Pair qx = {q[0], q[0]}, qy = {q[1], q[1]}, qz = {q[2], q[2]};
+    std::size_t t = 0;
+    for (; t + 2 <= n; t += 2) {
+      Pair px, py, pz;
+      std::memcpy(&px, &x[t], sizeof px);
+      std::memcpy(&py, &y[t], sizeof py);
+      std::memcpy(&pz, &z[t], sizeof pz);
+      const Pair dx = px - qx, dy = py - qy, dz = pz - qz;
+      const Pair d = dx * dx + dy * dy + dz * dz;
+      std::memcpy(&d2[t], &d, sizeof d);
+    }
+    for (; t < n; ++t) {
+      const double dx = x[t] - q[0], dy = y[t] - q[1], dz = z[t] - q[2];
+      d2[t] = dx * dx + dy * dy + dz * dz;
     }
   }
+  std::vector<double> x, y, z, f;
+  std::vector<std::uint32_t> cell;  // map cell
+  std::vector<double> d2;           // of the last distances() call
+
+private:
+  static constexpr std::size_t kRuns = (2 * kBlockRadius + 1) * (2 * kBlockRadius + 1);
+  std::array<std::pair<std::size_t, std::size_t>, kRuns> runs_{};
   bool loaded_ = false;
   std::size_t first_ = 0;
   std::array<std::int64_t, 3> g_{};
+};
+
+// The neighbours of one query: the k smallest squared distances of the candidates offered so
+// far (increasing), and, for the candidates found beyond the first block, every one (squared
+// distance, modulus) that may still lie within δ of the k-th distance. N(i) = every candidate at
+// distance ≤ d_k + δ, d_k the k-th smallest: tied points (a regular grid) are all taken, whichever
+// of them the last bits of the coordinates put first, so N(i) does not depend on the pose or on
+// the order of the points. Buffers are reused across queries.
+class Selection {
+public:
+  Selection(std::size_t k, double delta) : k_(k), delta_(delta), top_(k) {}
+  void reset() {
+    count_ = 0;
+    bound2_ = INFINITY;
+    list_.clear();
+    near_count_ = 0;
+  }
+  // The block's candidates (squared distances d2, map cells c; a NaN distance is never a
+  // candidate, nor is an entry of map cell `excluded`), as offer() takes them: those within the
+  // bound so far are listed (by entry), and enter the k smallest if nearer than the k-th.
+  void scan_block(const double* d2, const std::uint32_t* c, std::size_t n, std::uint64_t excluded) {
+    near_.resize(n);
+    std::uint32_t* near = near_.data();
+    std::size_t t = 0, m = 0;
+    for (; t < n && count_ < k_; ++t)
+      if (d2[t] <= INFINITY && c[t] != excluded) {
+        near[m++] = std::uint32_t(t);
+        insert(d2[t]);
+      }
+    settle();
+    double worst = count_ == k_ ? top_[k_ - 1] : INFINITY, bound2 = bound2_;
+    for (; t < n; ++t) {
+      const double d = d2[t];
+      if (d <= bound2 && c[t] != excluded) {
+        near[m++] = std::uint32_t(t);
+        if (d < worst) {
+          insert(d);
+          settle();
+          worst = top_[k_ - 1];
+          bound2 = bound2_;
+        }
+      }
+    }
+    near_count_ = m;
+  }
+  // A candidate from beyond the block: listed if it may still be in N(i).
+  void offer(double d2, double f) {
+    if (d2 > bound2_) return;
+    list_.emplace_back(d2, f);
+    if (count_ == k_ && d2 >= top_[k_ - 1]) return;
+    insert(d2);
+    settle();
+  }
+  // Squared distance beyond which no candidate can enter N(i) any more.
+  double bound2() const { return bound2_; }
+  // k-th distance + δ (infinite while fewer than k candidates were seen).
+  double radius() const { return count_ == k_ ? std::sqrt(top_[k_ - 1]) + delta_ : INFINITY; }
+  // Mean modulus of N(i) from the block's entries (when given: the search started from the
+  // block) and the listed candidates, summed in increasing order of modulus (the same sum for
+  // the same set, whatever the order the candidates came in), into `out`; false if there is no
+  // candidate.
+  bool mean(const Block* block, const double* d2, double& out) {
+    const double b2 = bound2_;
+    values_.clear();
+    if (block)
+      for (std::size_t e = 0; e < near_count_; ++e) {
+        const std::uint32_t t = near_[e];
+        if (d2[t] <= b2) values_.push_back(block->f[t]);
+      }
+    for (const auto& [dist2, f] : list_)
+      if (dist2 <= b2) values_.push_back(f);
+    if (values_.empty()) return false;
+    std::sort(values_.begin(), values_.end());
+    double sum = 0.0;
+    for (double f : values_) sum += f;
+    out = sum / double(values_.size());
+    return true;
+  }
+
+private:
+  static double square(double x) { return x * x; }
+  void insert(double d2) {
+    std::size_t at = count_ < k_ ? count_++ : k_ - 1;
+    while (at > 0 && d2 < top_[at - 1]) {
+      top_[at] = top_[at - 1];
+      --at;
+    }
+    top_[at] = d2;
+  }
+  void settle() {
+    if (count_ == k_) bound2_ = square(std::sqrt(top_[k_ - 1]) + delta_);
+  }
+  std::size_t k_, count_ = 0;
+  double delta_, bound2_ = INFINITY;
+  std::vector<double> top_;
+  std::vector<std::pair<double, double>> list_;
+  std::vector<std::uint32_t> near_;  // listed entries of the block (the first near_count_)
+  std::size_t near_count_ = 0;
+  std::vector<double> values_;
 };
 
 // Squared distance from v to the interval [a, b].
@@ -233,20 +324,20 @@ double gap2(double v, double a, double b) {
   return d * d;
 }
 
-// The search state of one query: sorted point s, its grid cell, the candidate test.
+// The search state of one query: sorted point s, its coordinates, map cell and grid cell.
 struct Query {
   const Grid& grid;
   std::size_t s;
-  const double* q;
+  std::array<double, 3> q;
   std::uint32_t own;
   std::array<std::int64_t, 3> g;
 
+  Query(const Grid& gr, std::size_t sorted)
+      : grid(gr), s(sorted), q{gr.x[sorted], gr.y[sorted], gr.z[sorted]}, own(gr.cell[sorted]), g(gr.coords_of(sorted)) {}
   bool candidate(std::size_t j) const { return j != s && (own == kNoCell || grid.cell[j] != own); }
+  // The map cell whose entries are left out: none if the query has none (no entry has 2^32).
+  std::uint64_t excluded() const { return own == kNoCell ? std::uint64_t(1) << 32 : own; }
   double lo(int a, std::int64_t c) const { return grid.origin(a) + double(c) * grid.side(); }
-  double d2(const double* p) const {
-    const double dx = p[0] - q[0], dy = p[1] - q[1], dz = p[2] - q[2];
-    return dx * dx + dy * dy + dz * dz;
-  }
   // Distance from q to the outside of the cube of grid cells at Chebyshev distance ≤ r (a side
   // beyond the grid holds no point: it does not count).
   double reach(std::int64_t r) const {
@@ -270,7 +361,7 @@ void offer_shell(const Query& qu, std::int64_t r, Selection& best) {
   const Grid& grid = qu.grid;
   auto offer_run = [&](std::pair<std::size_t, std::size_t> run) {
     for (std::size_t j = run.first; j < run.second; ++j)
-      if (qu.candidate(j)) best.offer(qu.d2(&grid.xyz[3 * j]), grid.f[j]);
+      if (qu.candidate(j)) best.offer(grid.d2(j, qu.q.data()), grid.f[j]);
   };
   const std::array<std::int64_t, 3>& g = qu.g;
   for (std::int64_t x = g[0] - r; x <= g[0] + r; ++x) {
@@ -288,53 +379,40 @@ void offer_shell(const Query& qu, std::int64_t r, Selection& best) {
   }
 }
 
-// The fast path of neighbour_mean: N(i) from the block alone, in one pass (Selection over the
-// block's entries, the query itself and its map cell left out). False if the radius of N(i)
-// reaches outside the block (a nearer candidate may lie beyond it), or the block has no
-// candidate; `best` then holds the block's candidates for the search to go on.
-bool block_mean(const Query& qu, Block& block, Selection& best, double& mean) {
-  best.reset();
-  // The query's own entry is skipped by making its distance NaN (no comparison holds).
-  const std::size_t self = block.entry_of(qu.s);
-  const double own_x = block.x[self];
-  block.x[self] = std::numeric_limits<double>::quiet_NaN();
-  // Left out: entries of the query's map cell; none if it has no cell (no entry has cell 2^32).
-  const std::uint64_t excluded = qu.own == kNoCell ? std::uint64_t(1) << 32 : qu.own;
-  const double *x = block.x.data(), *y = block.y.data(), *z = block.z.data(), *f = block.f.data();
-  const std::uint64_t* c = block.cell.data();
-  for (std::size_t t = 0, nb = block.size(); t < nb; ++t) {
-    const double dx = x[t] - qu.q[0], dy = y[t] - qu.q[1], dz = z[t] - qu.q[2];
-    const double d2 = dx * dx + dy * dy + dz * dz;
-    if (d2 <= best.bound2() && c[t] != excluded) best.offer(d2, f[t]);
-  }
-  block.x[self] = own_x;
-  if (best.radius() > qu.reach(kBlockRadius)) return false;
-  return best.mean(mean);
-}
-
-// Mean modulus of N(i) for sorted point s (see Selection): first the block around its grid cell
-// (shared by the queries of that cell); if the radius of N(i) reaches beyond it, shells of grid
-// cells at Chebyshev distance r = kBlockRadius + 1, … until it does not, or a full scan once a
-// shell would cost more than that. 0 if there is no candidate at all.
+// Mean modulus of N(i) for sorted point s (see Selection), 0 if there is no candidate at all:
+// 1. the distances to the block around its grid cell (shared by the queries of that cell), its
+//    own entry made NaN (no comparison holds), and the k nearest of them;
+// 2. if the radius of N(i) reaches beyond the block (a nearer candidate may lie outside), shells
+//    of grid cells at Chebyshev distance r = kBlockRadius + 1, … until it does not, or a full
+//    scan (which replaces the block) once a shell would cost more than that;
+// 3. the mean over the block's entries and the listed candidates within the final bound.
 double neighbour_mean(std::size_t s, const Grid& grid, Block& block, Selection& best) {
-  const double* q = &grid.xyz[3 * s];
-  const Query qu{grid, s, q, grid.cell[s], grid.coords(q)};
+  const Query qu(grid, s);
+  const std::uint64_t excluded = qu.excluded();
   // 1. The block.
   block.load(grid, qu.g);
-  double mean = 0.0;
-  if (block_mean(qu, block, best, mean)) return mean;
-  // 2. Further shells while a nearer candidate may lie outside (best holds the block's).
-  const std::int64_t rmax = std::max({grid.extent(0), grid.extent(1), grid.extent(2)});
-  for (std::int64_t r = kBlockRadius; !qu.done(best, r) && r < rmax; ++r) {
-    if (double(2 * r + 3) * double(2 * r + 3) > double(grid.size())) {
-      best.reset();
-      for (std::size_t j = 0; j < grid.size(); ++j)
-        if (qu.candidate(j)) best.offer(qu.d2(&grid.xyz[3 * j]), grid.f[j]);
-      break;
+  block.distances(qu.q.data());
+  block.d2[block.entry_of(s)] = std::numeric_limits<double>::quiet_NaN();
+  best.reset();
+  best.scan_block(block.d2.data(), block.cell.data(), block.size(), excluded);
+  // 2. Further shells while a nearer candidate may lie outside.
+  bool from_block = true;
+  if (best.radius() > qu.reach(kBlockRadius)) {
+    const std::int64_t rmax = std::max({grid.extent(0), grid.extent(1), grid.extent(2)});
+    for (std::int64_t r = kBlockRadius; !qu.done(best, r) && r < rmax; ++r) {
+      if (double(2 * r + 3) * double(2 * r + 3) > double(grid.size())) {
+        best.reset();
+        from_block = false;
+        for (std::size_t j = 0; j < grid.size(); ++j)
+          if (qu.candidate(j)) best.offer(grid.d2(j, qu.q.data()), grid.f[j]);
+        break;
+      }
+      offer_shell(qu, r + 1, best);
     }
-    offer_shell(qu, r + 1, best);
   }
-  return best.mean(mean) ? mean : 0.0;
+  // 3. The mean.
+  double mean = 0.0;
+  return best.mean(from_block ? &block : nullptr, block.d2.data(), mean) ? mean : 0.0;
 }
 
 }  // namespace

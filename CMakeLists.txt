@@ -80,6 +80,7 @@ add_library(wm
   libwm/src/io/wmc.cpp
   # method: the paper (pose, hierarchy, wavelet, keyed map, embedding, detection)
   libwm/src/method/normalize.cpp
+  libwm/src/method/base_frame.cpp
   libwm/src/method/watermark.cpp
   libwm/src/method/hierarchy.cpp
   libwm/src/method/wavelet.cpp
@@ -200,6 +201,7 @@ if(WM_BUILD_TESTS)
   target_link_libraries(test_io_gltf PRIVATE meshoptimizer::meshoptimizer)  # builds meshopt test data
   wm_add_test(test_wmc)
   wm_add_test(test_normalize)
+  wm_add_test(test_symmetry)  # continuous symmetries: the base frame (docs/normalize.md)
   wm_add_test(test_watermark)
   wm_add_test(test_tools)
   wm_add_test(test_hierarchy)

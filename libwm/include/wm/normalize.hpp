@@ -72,6 +72,11 @@ struct ComponentPose {
   // Both are contiguous runs: cluster[k] ≤ k, tie[k] ≥ cluster[k].
   std::array<std::uint8_t, 3> cluster{{0, 1, 2}};
   std::array<std::uint8_t, 3> tie{{0, 1, 2}};
+  // Set by refine_by_base (quartic_degenerate components only): the rotations M (row-major,
+  // orthogonal, det ±1, in the refined normalized frame) for which the frames M·R are the ones
+  // the base mesh cannot tell apart; the identity first. Empty: frame_variants lists the signed
+  // permutations above. Not stored in a stream (a stream read back lists the signed permutations).
+  std::vector<std::array<double, 9>> base_frames;
 };
 
 struct Pose {
@@ -87,13 +92,37 @@ std::vector<double> apply_pose(const Pose& pose, const std::vector<double>& posi
 // x = Rᵀ·y / s + m per vertex of a component; other vertices copied.
 std::vector<double> apply_inverse_pose(const Pose& pose, const std::vector<double>& positions);
 
-// The signed permutation matrices P (row-major, entries 0 or ±1) for which the frames P·R are
+// The continuous symmetries (not in the paper; docs/normalize.md "Continuous symmetries: the base
+// frame"). For each quartic_degenerate component (a sphere, a cylinder, a cone, a torus, a lathe:
+// a continuum of frames has the same moments), the rotation inside the degenerate cluster is taken
+// from the vertices of the base mesh M^0, which a mark never moves (only detail coefficients
+// change), so an unattacked marked copy gives its embedder's frame again:
+//   two axes (rotation about the distinct axis a): the first angular harmonic m ≤ 64 of the base
+//     vertices about a that is not zero, c_m = Σ r_v e^{i m φ_v}, gives the in-plane axis at angle
+//     arg(c_m)/m, up to the m directions 2π/m apart, the axis' sign when it is sign_free, and a
+//     mirror: 2m or 4m frames;
+//   three axes: the covariance of the base vertices (unit weights) if its eigenvalues are
+//     distinct (axes up to free signs) or leave one distinct axis (then as two axes); if it is
+//     isotropic too (an icosahedron, an octahedron, a cube), the frames (u1, u2⊥, ±u1×u2⊥) of each
+//     base vertex u1 of the largest radius and the rarest valence with its nearest such
+//     vertices u2: |G| frames for a regular polyhedron (120 for an icosahedron).
+// Where several frames tie, the first is the one nearest the lowest-indexed base vertex of the
+// largest radius (geometry cannot break an exact symmetry; an unmodified file keeps its order,
+// and a detector tries them all). `positions` are the normalized positions (apply_pose), turned
+// in place with the component's rotation; the scale is refitted to the unit cube. base_faces are
+// M^0's faces (3 per face, indices into the mesh). Components with no cluster, a fourth moment
+// that fixes the frame, fewer than 3 base vertices, or a base as round as the surface (no
+// harmonic up to 64; more than 480 frames) keep their frame, and base_frames stays empty.
+void refine_by_base(Pose& pose, std::vector<double>& positions, const std::vector<std::uint32_t>& base_faces);
+
+// The frames the detector tries: base_frames when refine_by_base listed them, otherwise the
+// signed permutation matrices P (row-major, entries 0 or ±1) for which the frames P·R are
 // indistinguishable from R by the moments used: the identity first, then every combination of
 // a flip of a sign_free axis and a permutation inside a tie set (lexicographic permutations
 // outside, sign masks inside). A cube gives all 48 signed permutations, a box with distinct
 // sides and no skewness the 8 flips, an asymmetric shape the identity alone. A detector that
-// recomputes the frame tries y ↦ P·y for each. quartic_degenerate means more (a continuum) is
-// ambiguous than this lists.
+// recomputes the frame tries y ↦ P·y for each. quartic_degenerate without base_frames means more
+// (a continuum) is ambiguous than this lists.
 std::vector<std::array<double, 9>> frame_variants(const ComponentPose& pose);
 
 // ∫_T z_a z_b z_c z_d dA over the triangle (p, q, r), exact, for the 15 index tuples a≤b≤c≤d in

@@ -454,6 +454,7 @@ Pose compute_pose(const Mesh& mesh, const NormalizeOptions& options, const std::
 }
 
 std::vector<std::array<double, 9>> frame_variants(const ComponentPose& pose) {
+  if (!pose.base_frames.empty()) return pose.base_frames;
   std::vector<std::array<double, 9>> out;
   int perm[3] = {0, 1, 2};
   do {

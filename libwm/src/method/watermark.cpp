@@ -53,6 +53,8 @@ void analyze_stream(Stream& s, const AnalyzeOptions& options) {
     if (r.depth() > 0) h = std::move(r);
   }
   require_levels(h, 1, s.source.name);
+  // The frames of symmetric components from the base mesh, which the mark never moves.
+  if (s.pose) refine_by_base(*s.pose, s.positions, h.levels.front().faces);
   s.wavelets = analyze_lazy(h, s.positions);
   s.hierarchy = std::move(h);
   s.mark.reset();
@@ -370,6 +372,7 @@ StreamDetector::StreamDetector(const Stream& input, const Hierarchy& hierarchy, 
   if (std::size_t(hierarchy.num_vertices) != s.positions.size() / 3)
     throw std::invalid_argument("StreamDetector: the hierarchy is not the stream's (vertex counts differ)");
   require_levels(hierarchy, 1, s.source.name);
+  if (s.pose) refine_by_base(*s.pose, s.positions, hierarchy.levels.front().faces);
   s.wavelets = analyze_lazy(hierarchy, s.positions);
   s.hierarchy = hierarchy;
   prepare(s, options);
@@ -388,6 +391,7 @@ StreamDetector::StreamDetector(const Stream& input, const DetectStreamOptions& o
   Hierarchy strict = recover_hierarchy(current_mesh(s), ho);
   if (strict.depth() > 0 || !options.relaxed) {
     require_levels(strict, 1, s.source.name);
+    if (s.pose) refine_by_base(*s.pose, s.positions, strict.levels.front().faces);
     s.wavelets = analyze_lazy(strict, s.positions);
     s.hierarchy = std::move(strict);
   } else {

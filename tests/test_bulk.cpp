@@ -408,8 +408,8 @@ TEST_CASE("Makefile.examples mark: every file in OUT (marked, passed through or 
 // Every file ends in OUT; every mark that is verified is found with the key and not with
 // another; passed-through files are byte-identical; the outputs are valid glTF. The shapes
 // with rotational symmetry (DenseSphere, ShapeCollection: spheres, a torus, a cylinder) are
-// marked but their mark is not found again (no stable frame, issue 11): they are reported as
-// failed, and `mark` exits non-zero because of them, which is what a user must see.
+// found again through their base frame (docs/normalize.md "Continuous symmetries"), so no file
+// fails and `mark` exits 0.
 TEST_CASE("Makefile.examples PREPARE=2 on every shared glTF asset: each file in OUT, marks verified, report, valid") {
   REQUIRE_MESSAGE(wmtest::have_shared_data(), "shared data missing: " << wmtest::shared_data());
   const std::string dir = wmtest::temp_dir();
@@ -440,14 +440,13 @@ TEST_CASE("Makefile.examples PREPARE=2 on every shared glTF asset: each file in 
       CHECK(rec["verified"] == true);
       CHECK(!detect(out + "/" + f, "another key").detected);
     } else {
-      const bool symmetric = f.find("DenseSphere") != std::string::npos || f.find("ShapeCollection") != std::string::npos;
-      CHECK_MESSAGE(symmetric, f << " failed: " << rec.dump());
+      FAIL_CHECK(f << " failed: " << rec.dump());
     }
   }
   CHECK(meshes == report.size());
   CHECK(meshes >= 20);
   CHECK(outputs.size() >= 15);
-  CHECK(r.status != 0);  // the symmetric shapes
+  CHECK(r.status == 0);  // nothing failed, the symmetric shapes included
   CHECK(run("find " + q(out) + " -name '.wm-bulk*'").out.empty());  // no prepared or temporary file kept
   // The outputs add no validator error: some inputs have their own (Fox.gltf: byteStride on
   // animation buffer views, 127 errors), which a marked copy may keep but not add to.

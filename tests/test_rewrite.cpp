@@ -668,3 +668,96 @@ TEST_CASE("rewrite of a KHR_mesh_quantization asset: normalized UVs interpolated
   MESSAGE("quantized Duck: " << before << " bytes, after one midpoint subdivision " << after << " bytes (×"
                              << double(after) / double(before) << ")");
 }
+
+namespace {
+
+// A GLB of `json` (text) and the binary chunk `bin`, both padded to 4 bytes.
+std::vector<std::uint8_t> glb_of(const nlohmann::json& json, std::vector<std::uint8_t> bin) {
+  std::string text = json.dump();
+  while (text.size() % 4) text.push_back(' ');
+  while (bin.size() % 4) bin.push_back(0);
+  std::vector<std::uint8_t> out;
+  auto u32 = [&out](std::size_t v) { wm::io::gltf::append_u32(out, std::uint32_t(v)); };
+  u32(0x46546C67);  // "glTF"
+  u32(2);
+  u32(12 + 8 + text.size() + 8 + bin.size());
+  u32(text.size());
+  u32(0x4E4F534A);  // JSON
+  out.insert(out.end(), text.begin(), text.end());
+  u32(bin.size());
+  u32(0x004E4942);  // BIN
+  out.insert(out.end(), bin.begin(), bin.end());
+  return out;
+}
+
+template <class T>
+void append_le(std::vector<std::uint8_t>& bytes, T v) {
+  std::uint8_t b[sizeof(T)];
+  std::memcpy(b, &v, sizeof(T));
+  bytes.insert(bytes.end(), b, b + sizeof(T));
+}
+
+// A GLB of one primitive: float positions (3 per element) and unsigned-short triangles.
+std::vector<std::uint8_t> one_primitive_glb(const std::vector<float>& positions, const std::vector<std::uint16_t>& tris) {
+  std::vector<std::uint8_t> bin;
+  for (float x : positions) append_le(bin, x);
+  const std::size_t plen = bin.size();
+  for (std::uint16_t i : tris) append_le(bin, i);
+  std::vector<float> lo(3, positions[0]), hi(3, positions[0]);
+  for (std::size_t i = 0; i < positions.size(); ++i) {
+    lo[i % 3] = std::min(lo[i % 3], positions[i]);
+    hi[i % 3] = std::max(hi[i % 3], positions[i]);
+  }
+  nlohmann::json j = {
+      {"asset", {{"version", "2.0"}}},
+      {"scene", 0},
+      {"scenes", {{{"nodes", {0}}}}},
+      {"nodes", {{{"mesh", 0}}}},
+      {"meshes", {{{"primitives", {{{"attributes", {{"POSITION", 0}}}, {"indices", 1}}}}}}},
+      {"accessors",
+       {{{"bufferView", 0}, {"componentType", 5126}, {"count", positions.size() / 3}, {"type", "VEC3"}, {"min", lo}, {"max", hi}},
+        {{"bufferView", 1}, {"componentType", 5123}, {"count", tris.size()}, {"type", "SCALAR"}}}},
+      {"bufferViews",
+       {{{"buffer", 0}, {"byteLength", plen}, {"target", 34962}},
+        {{"buffer", 0}, {"byteOffset", plen}, {"byteLength", bin.size() - plen}, {"target", 34963}}}},
+      {"buffers", {{{"byteLength", (bin.size() + 3) & ~std::size_t(3)}}}}};
+  return glb_of(j, bin);
+}
+
+// The triangles stored in a glTF output (every primitive's indices), in file order.
+std::size_t stored_triangles(const wm::Output& out, const std::string& name) {
+  const std::vector<wm::Resource> res = out.sidecars;
+  wm::io::gltf::LoadContext ctx;
+  ctx.resources = &res;
+  const wm::io::gltf::Asset a = wm::io::gltf::load_asset(out.bytes, name, ctx);
+  std::size_t n = 0;
+  for (const auto& mesh : a.json["meshes"])
+    for (const auto& prim : mesh["primitives"]) n += a.json["accessors"][prim["indices"].get<std::size_t>()]["count"].get<std::size_t>() / 3;
+  return n;
+}
+
+}  // namespace
+
+TEST_CASE("rewrite: the identity rewrite of a GLB whose positions coincide keeps the triangles the weld left out") {
+  // An octahedron whose 7 elements (vertex 5 split by a seam copy, 6) all lie at one point: the
+  // elements with open rings in the file (0, 1, 5, 6) weld into one vertex, so 4 of the 8
+  // triangles repeat a vertex and are left out of the mesh. Written without them, the rings of
+  // 2 and 3 open as well, and the read-back welds them too: no face left (the fuzz finding
+  // fuzz/regressions/glb/rewrite-rewelds-coincident-positions.glb, 320 → 242 → 188 triangles).
+  const std::vector<float> positions(7 * 3, 0.25f);
+  const std::vector<std::uint16_t> tris = {4, 0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 6, 2, 0, 6, 1, 2, 5, 3, 1, 5, 0, 3};
+  const wm::Document d = wm::read_document(one_primitive_glb(positions, tris), "coincident.glb");
+  REQUIRE(d.mesh.num_faces() == 4);
+  const wm::Output out = wm::rewrite_document(d, wm::identity_rewrite(d));
+  CHECK(stored_triangles(out, "coincident.glb") == 8);  // the file's triangles, all of them
+  const wm::Document back = wm::read_document(out.bytes, "coincident.glb", wm::ReadOptions{}, out.sidecars);
+  CHECK(back.welded_of_source == d.welded_of_source);
+  CHECK(back.mesh.faces == d.mesh.faces);
+  // The same with distinct positions (no weld at all): nothing was left out, nothing is added.
+  std::vector<float> spread(positions.size());
+  for (std::size_t i = 0; i < spread.size(); ++i) spread[i] = float(i * 7 % 11);
+  const wm::Document e = wm::read_document(one_primitive_glb(spread, tris), "spread.glb");
+  const wm::Output eo = wm::rewrite_document(e, wm::identity_rewrite(e));
+  CHECK(stored_triangles(eo, "spread.glb") == 8);
+  CHECK(wm::read_document(eo.bytes, "spread.glb", wm::ReadOptions{}, eo.sidecars).mesh.faces == e.mesh.faces);
+}

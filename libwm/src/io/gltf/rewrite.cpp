@@ -30,12 +30,18 @@ struct Prim {
   std::size_t first = 0, count = 0;  // its source block
   long draco_view = -1;
   std::size_t face_begin = 0, face_end = 0;  // its faces in doc.mesh
+  // The triangles the weld left out of doc.mesh (they repeat a welded vertex; the file keeps
+  // them): source vertices, 3 each, and each one's ordinal among the primitive's triangles.
+  std::vector<std::uint32_t> left_out;
+  std::vector<std::uint32_t> left_out_ordinal;
 };
 
 struct Scan {
   std::vector<Prim> prims;
   std::vector<std::uint32_t> source_faces;  // 3 per doc.mesh face
   std::vector<std::uint32_t> prim_of_face;
+  std::vector<std::uint32_t> ordinal_of_face;  // per doc.mesh face: its ordinal in its primitive
+  std::size_t num_sources = 0;                 // source vertices of the document
   std::map<long, gltf::DracoData> draco;    // decoded payloads, every attribute
 };
 
@@ -92,6 +98,7 @@ Scan scan(const Document& doc, const Asset& a) {
     next += std::size_t(gltf::uint_member(accessors[acc], "count", 0, file, gltf::place_of("accessor", acc)));
   }
   if (next != doc.welded_of_source.size()) throw Error(file, "", "internal: glTF source vertices do not match");
+  sc.num_sources = next;
   for (std::size_t i = 0; i < found.size(); ++i) {
     Prim t = found[i].first;
     const long indices = found[i].second;
@@ -117,14 +124,20 @@ Scan scan(const Document& doc, const Asset& a) {
       for (std::size_t k = 0; k < t.count; ++k) idx[k] = static_cast<std::uint32_t>(k);
     }
     t.face_begin = sc.prim_of_face.size();
+    std::uint32_t ordinal = 0;
     auto emit = [&](std::uint32_t i0, std::uint32_t i1, std::uint32_t i2) {
       if (i0 >= t.count || i1 >= t.count || i2 >= t.count) throw Error(file, "", "internal: glTF index");
       const std::uint32_t s0 = std::uint32_t(t.first + i0), s1 = std::uint32_t(t.first + i1),
                           s2 = std::uint32_t(t.first + i2);
       const std::uint32_t w0 = doc.welded_of_source[s0], w1 = doc.welded_of_source[s1], w2 = doc.welded_of_source[s2];
-      if (w0 == w1 || w1 == w2 || w0 == w2) return;
+      if (w0 == w1 || w1 == w2 || w0 == w2) {
+        t.left_out.insert(t.left_out.end(), {s0, s1, s2});
+        t.left_out_ordinal.push_back(ordinal++);
+        return;
+      }
       sc.source_faces.insert(sc.source_faces.end(), {s0, s1, s2});
       sc.prim_of_face.push_back(std::uint32_t(sc.prims.size()));
+      sc.ordinal_of_face.push_back(ordinal++);
     };
     const std::size_t n = idx.size();
     const unsigned mode = modes[i];
@@ -274,11 +287,45 @@ Out start_output(Asset& a) {
   return out;
 }
 
-// The new faces of each primitive (indices into r's faces), in the new order.
-std::vector<std::vector<std::uint32_t>> faces_by_primitive(const Scan& sc, const Rewrite& r) {
-  std::vector<std::vector<std::uint32_t>> faces_of(sc.prims.size());
-  for (std::size_t f = 0; f < r.num_faces(); ++f) faces_of[sc.prim_of_face[r.face_origin[f]]].push_back(std::uint32_t(f));
-  return faces_of;
+// The new vertex that keeps each old source vertex alone with weight 1 (none: 0xFFFFFFFF).
+std::vector<std::uint32_t> kept_vertices(const Rewrite& r, std::size_t num_sources) {
+  std::vector<std::uint32_t> kept(num_sources, 0xFFFFFFFFu);
+  for (std::size_t v = r.num_vertices(); v-- > 0;)
+    if (r.offsets[v + 1] == r.offsets[v] + 1 && r.weights[r.offsets[v]] == 1.0 && r.sources[r.offsets[v]] < num_sources)
+      kept[r.sources[r.offsets[v]]] = std::uint32_t(v);
+  return kept;
+}
+
+// The new triangles of each primitive, 3 new vertices each: the rewrite's faces in their order,
+// and, as write_document keeps them, the triangles the weld left out of doc.mesh whose source
+// vertices the rewrite keeps, each before the first new face whose origin came after it in the
+// file (so that an identity rewrite writes the file's triangles in the file's order, and the
+// read-back welds as the input did: dropping them would open rings the weld saw closed).
+std::vector<std::vector<std::uint32_t>> faces_by_primitive(const Scan& sc, const Rewrite& r, std::size_t num_sources) {
+  std::vector<std::vector<std::uint32_t>> new_faces(sc.prims.size());
+  for (std::size_t f = 0; f < r.num_faces(); ++f) new_faces[sc.prim_of_face[r.face_origin[f]]].push_back(std::uint32_t(f));
+  std::vector<std::uint32_t> kept;
+  for (const Prim& p : sc.prims)
+    if (!p.left_out.empty() && kept.empty()) kept = kept_vertices(r, num_sources);
+  std::vector<std::vector<std::uint32_t>> tris(sc.prims.size());
+  for (std::size_t pi = 0; pi < sc.prims.size(); ++pi) {
+    const Prim& p = sc.prims[pi];
+    std::vector<std::uint32_t>& out = tris[pi];
+    std::size_t next = 0;  // the next left-out triangle
+    auto left_out_before = [&](std::uint32_t ordinal) {
+      for (; next < p.left_out_ordinal.size() && p.left_out_ordinal[next] < ordinal; ++next) {
+        const std::uint32_t* s = &p.left_out[3 * next];
+        if (kept[s[0]] != 0xFFFFFFFFu && kept[s[1]] != 0xFFFFFFFFu && kept[s[2]] != 0xFFFFFFFFu)
+          out.insert(out.end(), {kept[s[0]], kept[s[1]], kept[s[2]]});
+      }
+    };
+    for (std::uint32_t f : new_faces[pi]) {
+      left_out_before(sc.ordinal_of_face[r.face_origin[f]]);
+      out.insert(out.end(), {r.faces[3 * std::size_t(f)], r.faces[3 * std::size_t(f) + 1], r.faces[3 * std::size_t(f) + 2]});
+    }
+    left_out_before(0xFFFFFFFFu);
+  }
+  return tris;
 }
 
 // Primitives with the same POSITION accessor, attributes, targets and Draco data share their
@@ -323,16 +370,15 @@ struct Group {
 // The group's vertices: those its faces use, sorted; local[v] set to each one's new index.
 // Primitives of the group left without faces are added to `emptied`.
 std::vector<std::uint32_t> group_vertices(const std::vector<std::size_t>& group, const Scan& sc, const Rewrite& r,
-                                          const std::vector<std::vector<std::uint32_t>>& faces_of,
+                                          const std::vector<std::vector<std::uint32_t>>& tris_of,
                                           std::vector<std::uint32_t>& local,
                                           std::set<std::pair<std::size_t, std::size_t>>& emptied,
                                           const std::string& file) {
   const Prim& p = sc.prims[group[0]];
   std::vector<std::uint32_t> verts;
   for (std::size_t pi : group) {
-    if (faces_of[pi].empty()) emptied.insert({sc.prims[pi].mesh, sc.prims[pi].prim});
-    for (std::uint32_t f : faces_of[pi])
-      for (int c = 0; c < 3; ++c) verts.push_back(r.faces[3 * std::size_t(f) + std::size_t(c)]);
+    if (tris_of[pi].empty()) emptied.insert({sc.prims[pi].mesh, sc.prims[pi].prim});
+    verts.insert(verts.end(), tris_of[pi].begin(), tris_of[pi].end());
   }
   if (verts.empty()) return verts;
   std::sort(verts.begin(), verts.end());
@@ -480,24 +526,23 @@ Json rebuild_set(const Group& g, Out& out, const Json& set, bool from_draco, boo
   return fresh;
 }
 
-// New indices of one primitive's faces (16-bit while the group's vertices fit), its new
-// attributes and targets; mode and Draco extension dropped.
-void rewrite_primitive(Out& out, Json& prim, const Group& g, const std::vector<std::uint32_t>& faces,
+// New indices of one primitive's triangles (new vertices, 3 each; 16-bit while the group's
+// vertices fit), its new attributes and targets; mode and Draco extension dropped.
+void rewrite_primitive(Out& out, Json& prim, const Group& g, const std::vector<std::uint32_t>& tris,
                        const std::vector<std::uint32_t>& local, const Json& attributes, const Json& targets) {
   prim["attributes"] = attributes;
   if (!targets.is_null()) prim["targets"] = targets;
   std::vector<std::uint8_t> ib;
   const bool wide = g.verts.size() > 65535;
-  for (std::uint32_t f : faces)
-    for (int c = 0; c < 3; ++c) {
-      const std::uint32_t li = local[g.r.faces[3 * std::size_t(f) + std::size_t(c)]];
-      if (wide) gltf::append_u32(ib, li);
-      else put_int(ib, li, gltf::kUnsignedShort);
-    }
+  for (std::uint32_t v : tris) {
+    const std::uint32_t li = local[v];
+    if (wide) gltf::append_u32(ib, li);
+    else put_int(ib, li, gltf::kUnsignedShort);
+  }
   Json ia = Json::object();
   ia["bufferView"] = out.add_view(ib, 34963);
   ia["componentType"] = wide ? gltf::kUnsignedInt : gltf::kUnsignedShort;
-  ia["count"] = 3 * faces.size();
+  ia["count"] = tris.size();
   ia["type"] = "SCALAR";
   prim["indices"] = out.add_accessor(ia);
   prim.erase("mode");
@@ -511,13 +556,13 @@ void rewrite_primitive(Out& out, Json& prim, const Group& g, const std::vector<s
 // without faces.
 std::set<std::pair<std::size_t, std::size_t>> rebuild_primitives(const Asset& a, const Scan& sc, const Rewrite& r,
                                                                  Out& out, const std::string& file) {
-  const std::vector<std::vector<std::uint32_t>> faces_of = faces_by_primitive(sc, r);
+  const std::vector<std::vector<std::uint32_t>> tris_of = faces_by_primitive(sc, r, sc.num_sources);
   std::vector<std::uint32_t> local(r.num_vertices(), 0xFFFFFFFFu);
   std::set<std::pair<std::size_t, std::size_t>> emptied;
   for (const std::vector<std::size_t>& group : group_primitives(out.json, sc)) {
     const Prim& p = sc.prims[group[0]];
     Group g{a, sc, r, p, file, gltf::prim_place(p.mesh, p.prim), Json(), p.draco_view >= 0, {}, {}};
-    g.verts = group_vertices(group, sc, r, faces_of, local, emptied, file);
+    g.verts = group_vertices(group, sc, r, tris_of, local, emptied, file);
     if (g.verts.empty()) continue;
     g.prim0 = out.json["meshes"][p.mesh]["primitives"][p.prim];
     g.weight_sum = skin_weight_sums(g);
@@ -528,9 +573,9 @@ std::set<std::pair<std::size_t, std::size_t>> rebuild_primitives(const Asset& a,
       for (const Json& t : g.prim0["targets"]) targets.push_back(rebuild_set(g, out, t, false, true));
     }
     for (std::size_t pi : group)
-      if (!faces_of[pi].empty())
+      if (!tris_of[pi].empty())
         rewrite_primitive(out, out.json["meshes"][sc.prims[pi].mesh]["primitives"][sc.prims[pi].prim], g,
-                          faces_of[pi], local, attributes, targets);
+                          tris_of[pi], local, attributes, targets);
     for (std::uint32_t v : g.verts) local[v] = 0xFFFFFFFFu;
   }
   return emptied;

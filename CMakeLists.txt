@@ -246,7 +246,7 @@ if(WM_BUILD_TESTS)
   add_dependencies(test_reference wm-embed wm-attack wm-detect)  # it runs the programs
   add_dependencies(test_attack wm-attack wm-normalize)  # they run the programs
   add_dependencies(test_compare wm-attack wm-compare)
-  add_dependencies(test_rewrite wm-attack)
+  add_dependencies(test_rewrite wm-attack wm-embed wm-detect)  # wm-embed, wm-detect: a prepared Draco asset marked and detected
   add_dependencies(test_tools ${WM_TOOLS} wm_tool_docs)  # it runs the programs, reads the pages
   add_dependencies(test_io_gltf wm-embed wm-detect)  # the EXT_meshopt_compression cases mark and detect
   add_dependencies(test_bulk ${WM_TOOLS})  # it runs the programs and the npm glTF tools

@@ -20,6 +20,7 @@
 #include "wm/topology.hpp"
 #include "wm/document.hpp"
 #include "wm/error.hpp"
+#include "wm/gltf.hpp"
 #include "wm/hierarchy.hpp"
 #include "wm/rewrite.hpp"
 #include "wm/subdivide.hpp"
@@ -72,6 +73,8 @@ wm::Document doc_of(const std::string& text, const std::string& name) {
 }
 std::string text_of(const wm::Output& o) { return std::string(o.bytes.begin(), o.bytes.end()); }
 
+std::vector<std::array<double, 9>> face_multiset(const wm::Mesh& m);  // (below)
+
 }  // namespace
 
 TEST_CASE("rewrite: identity topology gives the input mesh back, glTF output validates") {
@@ -92,7 +95,11 @@ TEST_CASE("rewrite: identity topology gives the input mesh back, glTF output val
     wm::Document r = wm::read_document_file(out);
     CHECK(r.mesh.num_faces() == d.mesh.num_faces());
     CHECK(referenced_vertices(r.mesh) == referenced_vertices(d.mesh));
-    CHECK(face_positions(r.mesh, true) == face_positions(d.mesh, true));
+    // A Draco primitive is compressed again: Edgebreaker renumbers its points and faces.
+    if (std::string(d.bytes.begin(), d.bytes.end()).find("KHR_draco_mesh_compression") != std::string::npos)
+      CHECK(face_multiset(r.mesh) == face_multiset(d.mesh));
+    else
+      CHECK(face_positions(r.mesh, true) == face_positions(d.mesh, true));
   }
   std::map<std::string, std::string> first;
   auto vin = validator_errors(inputs);
@@ -760,4 +767,139 @@ TEST_CASE("rewrite: the identity rewrite of a GLB whose positions coincide keeps
   const wm::Output eo = wm::rewrite_document(e, wm::identity_rewrite(e));
   CHECK(stored_triangles(eo, "spread.glb") == 8);
   CHECK(wm::read_document(eo.bytes, "spread.glb", wm::ReadOptions{}, eo.sidecars).mesh.faces == e.mesh.faces);
+}
+
+namespace {
+
+bool uses_extension(const wm::io::gltf::Asset& a, const std::string& ext) {
+  if (!a.json.contains("extensionsUsed")) return false;
+  for (const auto& e : a.json["extensionsUsed"])
+    if (e.is_string() && e.get<std::string>() == ext) return true;
+  return false;
+}
+
+wm::io::gltf::Asset asset_of(const wm::Document& d) {
+  wm::io::gltf::LoadContext ctx;
+  ctx.resources = &d.resources;
+  return wm::io::gltf::load_asset(d.bytes, d.name, ctx);
+}
+
+// The quantization bits of every Draco-compressed attribute, as "mesh/primitive/NAME" -> bits.
+std::map<std::string, int> draco_bits(const wm::io::gltf::Asset& a) {
+  std::map<std::string, int> bits;
+  for (std::size_t m = 0; m < a.json["meshes"].size(); ++m)
+    for (std::size_t p = 0; p < a.json["meshes"][m]["primitives"].size(); ++p) {
+      const auto& prim = a.json["meshes"][m]["primitives"][p];
+      if (!prim.contains("extensions") || !prim["extensions"].contains("KHR_draco_mesh_compression")) continue;
+      const auto& ext = prim["extensions"]["KHR_draco_mesh_compression"];
+      const auto& bv = a.json["bufferViews"][ext["bufferView"].get<std::size_t>()];
+      const auto& buf = a.buffers[bv["buffer"].get<std::size_t>()].bytes;
+      const wm::io::gltf::DracoData dd = wm::io::gltf::decode_draco(
+          buf.data() + bv.value("byteOffset", std::size_t(0)), bv["byteLength"].get<std::size_t>(), -1, "x", "x");
+      for (auto it = ext["attributes"].begin(); it != ext["attributes"].end(); ++it)
+        for (const auto& at : dd.attributes)
+          if (at.unique_id == it.value().get<std::uint32_t>())
+            bits[std::to_string(m) + "/" + std::to_string(p) + "/" + it.key()] = at.quantization_bits;
+    }
+  return bits;
+}
+
+// Each axis of the faces' corners, sorted: two meshes that are the same up to vertex and face
+// order and a move of at most t per coordinate differ by at most t here.
+// The Draco attributes of `out` are those of `in`, with the same bits; POSITION may have more
+// (the rewrite adds bits where new vertices would share a grid point), or 0 (stored losslessly
+// where 3 more bits did not keep them apart).
+bool same_draco_bits(const std::map<std::string, int>& in, const std::map<std::string, int>& out) {
+  if (in.size() != out.size()) return false;
+  for (const auto& [key, bits] : in) {
+    auto it = out.find(key);
+    if (it == out.end()) return false;
+    const bool position = key.size() >= 9 && key.compare(key.size() - 9, 9, "/POSITION") == 0;
+    if (position ? it->second < bits && it->second != 0 : it->second != bits) return false;
+    if (position && it->second != bits) MESSAGE(key << ": " << bits << " -> " << it->second << " position bits");
+  }
+  return true;
+}
+
+std::array<std::vector<double>, 3> sorted_corners(const std::vector<double>& positions, const std::vector<std::uint32_t>& faces) {
+  std::array<std::vector<double>, 3> axes;
+  for (std::uint32_t v : faces)
+    for (std::size_t k = 0; k < 3; ++k) axes[k].push_back(positions[3 * std::size_t(v) + k]);
+  for (auto& a : axes) std::sort(a.begin(), a.end());
+  return axes;
+}
+
+std::size_t document_bytes(const std::string& path) {
+  const wm::Document d = wm::read_document_file(path);
+  std::size_t n = d.bytes.size();
+  for (const wm::Resource& r : d.resources) n += r.bytes.size();
+  return n;
+}
+
+}  // namespace
+
+TEST_CASE("rewrite of a Draco asset: compressed again with the input's quantization bits, validator clean, the same mesh within the quantization step") {
+  const std::string tmp = wmtest::temp_dir();
+  std::vector<std::string> inputs, outputs;
+  for (const std::string& rel : gltf_assets()) {
+    const std::string in = data_path(rel);
+    const wm::Document d = wm::read_document_file(in);
+    const wm::io::gltf::Asset ia = asset_of(d);
+    if (!uses_extension(ia, "KHR_draco_mesh_compression")) continue;
+    INFO(rel);
+    const wm::Rewrite r = wm::topology_rewrite(d, d.mesh.positions, wm::SubdivideOptions{1});
+    const std::string out = save(tmp + "/" + std::to_string(inputs.size()), "o.glb", wm::rewrite_document(d, r));
+    inputs.push_back(in);
+    outputs.push_back(out);
+    const wm::Document o = wm::read_document_file(out);
+    const wm::io::gltf::Asset oa = asset_of(o);
+    // Every Draco attribute still Draco-compressed, with the input's bits.
+    CHECK(same_draco_bits(draco_bits(ia), draco_bits(oa)));
+    // The same mesh up to vertex order, within the quantization step.
+    REQUIRE(o.mesh.num_faces() == r.num_faces());
+    const double step = wm::position_storage_step(o);
+    const auto want = sorted_corners(r.positions, r.faces), got = sorted_corners(o.mesh.positions, o.mesh.faces);
+    double worst = 0;
+    for (std::size_t k = 0; k < 3; ++k)
+      for (std::size_t i = 0; i < want[k].size(); ++i) worst = std::max(worst, std::fabs(want[k][i] - got[k][i]));
+    CHECK(worst <= step);
+    // Compressed: the growth well below the floats and indices of the new faces alone (plus 1 KB
+    // for the JSON of the new accessors and views).
+    const std::size_t raw = 12 * r.num_vertices() + 12 * r.num_faces();
+    const std::size_t before = document_bytes(in), after = wmtest::read_bytes(out).size();
+    MESSAGE(rel << ": " << before << " -> " << after << " bytes after one midpoint subdivision (x"
+                << double(after) / double(before) << "; the new mesh as floats and 32-bit indices: " << raw
+                << "); largest move " << worst << ", step " << step);
+    CHECK(after < before + raw / 2 + 1024);
+  }
+  CHECK(inputs.size() >= 6);
+  auto vin = validator_errors(inputs);
+  std::map<std::string, std::string> first;
+  auto vout = validator_errors(outputs, &first);
+  for (std::size_t i = 0; i < inputs.size(); ++i) {
+    INFO(inputs[i] << " -> " << outputs[i] << ": " << first[outputs[i]]);
+    if (vin[inputs[i]] == 0) CHECK(vout[outputs[i]] == 0);
+  }
+}
+
+TEST_CASE("a Draco asset prepared (two midpoint levels), marked and detected; it stays Draco-compressed") {
+  // The Duck through gltf-transform draco (Edgebreaker, 14-bit positions).
+  const std::string tmp = wmtest::temp_dir();
+  const std::string gt = wmtest::source_dir() + "/node_modules/.bin/gltf-transform";
+  REQUIRE(wmtest::file_exists(gt));
+  const std::string in = tmp + "/duck_draco.glb", prepared = tmp + "/prepared.glb", marked = tmp + "/marked.glb";
+  REQUIRE(wmtest::run(wmtest::node_binary() + " '" + gt + "' draco '" +
+                      data_path("gltf-draco-testdata/Duck/glTF-Binary/Duck.glb") + "' '" + in + "'").status == 0);
+  REQUIRE(wmtest::run(wmtest::tool("wm-attack") + " -q '" + in + "' -o '" + prepared + "' subdivide --levels 2").status == 0);
+  REQUIRE(wmtest::run(wmtest::tool("wm-embed") + " -q --key k1 '" + prepared + "' -o '" + marked + "'").status == 0);
+  for (const std::string& f : {prepared, marked}) {
+    const wm::io::gltf::Asset a = asset_of(wm::read_document_file(f));
+    CHECK(same_draco_bits(draco_bits(asset_of(wm::read_document_file(in))), draco_bits(a)));
+  }
+  const auto present = wmtest::run(wmtest::tool("wm-detect") + " -q --key k1 '" + marked + "'");
+  const auto absent = wmtest::run(wmtest::tool("wm-detect") + " -q --key k2 '" + marked + "'");
+  CHECK(present.status == 0);
+  CHECK(absent.status == 1);
+  MESSAGE("Draco Duck: " << wmtest::read_bytes(in).size() << " bytes, prepared " << wmtest::read_bytes(prepared).size()
+                         << ", marked " << wmtest::read_bytes(marked).size() << "; detection: " << present.out);
 }

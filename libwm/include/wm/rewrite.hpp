@@ -37,10 +37,12 @@
 //         others interpolated; NORMAL renormalized, TANGENT xyz renormalized and w copied;
 //         morph targets interpolated; new indices (unsigned short or int) and mode 4;
 //         primitives that share POSITION, attributes and targets share the new accessors;
-//         sparse and Draco data read and written dense and uncompressed (the Draco extension is
-//         removed from the primitive, and from extensionsUsed/Required when no primitive uses
-//         it). New data go to buffer 0 of a .glb, or to a new buffer; the old accessors and views
-//         stay (unused data are only "info" for the Khronos validator).
+//         sparse data read and written dense; KHR_mesh_quantization positions written in their
+//         own integer type; Draco primitives compressed again (a new payload with the input's
+//         unique ids, method and quantization bits; docs/gltf.md "Topology rewrites"); the
+//         triangles the weld left out of the mesh are kept where the rewrite keeps their
+//         vertices. New data go to buffer 0 of a .glb, or to a new buffer; the old accessors and
+//         views stay (unused data are only "info" for the Khronos validator).
 //
 // All terms of one new vertex must come from one glTF POSITION accessor (a new vertex never
 // mixes primitives), and all corners of a face from the primitive of its origin face.

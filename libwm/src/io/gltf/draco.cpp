@@ -328,6 +328,7 @@ DracoData decode_draco(const std::uint8_t* data, std::size_t size, int values_of
     da.quantization_bits = q[std::size_t(i)].bits;
     da.octahedron = q[std::size_t(i)].octahedron;
     da.quantization_range = q[std::size_t(i)].range;
+    da.quantization_origin.assign(q[std::size_t(i)].origin.begin(), q[std::size_t(i)].origin.end());
     if (draco::DataTypeLength(a->data_type()) == 0 || a->num_components() == 0)
       throw InputError(file, place, "corrupt Draco data: attribute " + std::to_string(da.unique_id) +
                                         " has an unsupported data type");
@@ -418,6 +419,155 @@ std::vector<std::uint8_t> encode_draco(const std::uint8_t* data, std::size_t siz
     bytes = encode(draco::MESH_SEQUENTIAL_ENCODING, -1);
   }
   throw OutputError(file, place, "Draco re-encoding changed the number of points or faces");
+}
+
+// ---- a new Draco mesh (a topology rewrite) ------------------------------------------------------
+
+namespace {
+
+// The Draco mesh of `m`: its faces, and every attribute with identity point mapping.
+std::unique_ptr<draco::Mesh> build_mesh(const DracoData& m, const std::string& file, const std::string& place) {
+  auto mesh = std::make_unique<draco::Mesh>();
+  mesh->set_num_points(static_cast<std::uint32_t>(m.num_points));
+  mesh->SetNumFaces(m.faces.size() / 3);
+  for (std::size_t f = 0; 3 * f + 2 < m.faces.size(); ++f) {
+    draco::Mesh::Face face;
+    for (std::size_t k = 0; k < 3; ++k) {
+      if (m.faces[3 * f + k] >= m.num_points) throw OutputError(file, place, "internal: Draco face index");
+      face[k] = draco::PointIndex(m.faces[3 * f + k]);
+    }
+    mesh->SetFace(draco::FaceIndex(static_cast<std::uint32_t>(f)), face);
+  }
+  for (const DracoAttribute& a : m.attributes) {
+    const auto dt = static_cast<draco::DataType>(a.data_type);
+    const std::size_t csize = draco::DataTypeLength(dt), nc = std::size_t(a.components);
+    if (csize == 0 || nc == 0 || nc > 4 || a.values.size() != m.num_points * nc)
+      throw OutputError(file, place, "internal: Draco attribute " + std::to_string(a.unique_id));
+    draco::GeometryAttribute ga;
+    ga.Init(static_cast<draco::GeometryAttribute::Type>(a.type), nullptr, static_cast<std::uint8_t>(nc), dt,
+            a.normalized, static_cast<std::int64_t>(csize * nc), 0);
+    const int id = mesh->AddAttribute(ga, true, static_cast<std::uint32_t>(m.num_points));
+    draco::PointAttribute* pa = mesh->attribute(id);
+    pa->set_unique_id(a.unique_id);
+    std::vector<std::uint8_t> element(csize * nc);
+    for (std::size_t p = 0; p < m.num_points; ++p) {
+      for (std::size_t k = 0; k < nc; ++k) {
+        const double v = a.values[p * nc + k];
+        if (!value_fits(dt, v)) throw OutputError(file, place, "a value does not fit its Draco attribute's data type");
+        store_value(element.data() + k * csize, dt, v);
+      }
+      pa->SetAttributeValue(draco::AttributeValueIndex(static_cast<std::uint32_t>(p)), element.data());
+    }
+  }
+  return mesh;
+}
+
+}  // namespace
+
+int draco_data_type(int component_type) {
+  switch (component_type) {
+    case kByte: return draco::DT_INT8;
+    case kUnsignedByte: return draco::DT_UINT8;
+    case kShort: return draco::DT_INT16;
+    case kUnsignedShort: return draco::DT_UINT16;
+    case kUnsignedInt: return draco::DT_UINT32;
+    case kFloat: return draco::DT_FLOAT32;
+    default: return draco::DT_INVALID;
+  }
+}
+
+namespace {
+
+// Refinements of a position grid tried before positions are stored losslessly: 3 (a midpoint
+// subdivision of 3 levels keeps its midpoints on the grid).
+constexpr int kMaxRefinements = 3;
+
+// Whether every value of a quantized attribute lies in its input grid's box.
+bool inside_grid(const DracoAttribute& a) {
+  const std::size_t nc = std::size_t(a.components);
+  if (a.quantization_bits <= 0 || a.quantization_origin.size() != nc || !(a.quantization_range > 0)) return false;
+  for (std::size_t i = 0; i < a.values.size(); ++i) {
+    const double lo = a.quantization_origin[i % nc];
+    if (!(a.values[i] >= lo && a.values[i] <= lo + a.quantization_range)) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+std::vector<std::uint8_t> encode_new_draco(const DracoData& m, int encoding_speed, DracoData& decoded,
+                                           const std::string& file, const std::string& place) {
+  std::unique_ptr<draco::Mesh> mesh = build_mesh(m, file, place);
+  // The encoder's work is bounded as for a re-encoding: quantized attributes take 2^bits symbols.
+  std::vector<Quantization> q(m.attributes.size());
+  for (std::size_t i = 0; i < m.attributes.size(); ++i)
+    if (m.attributes[i].data_type == draco::DT_FLOAT32) q[i].bits = m.attributes[i].quantization_bits;
+  check_encoder_work(*mesh, q, file, place);
+  // The position grid tried: the input's refined `refine` times (-1: Draco's own box).
+  int refine = 0;
+  auto encode = [&](int method, long pos) {
+    draco::ExpertEncoder encoder(*mesh);
+    for (std::size_t i = 0; i < q.size(); ++i) {
+      if (q[i].bits <= 0) continue;
+      if (long(i) != pos || refine < 0) {
+        encoder.SetAttributeQuantization(int(i), q[i].bits);
+        continue;
+      }
+      const DracoAttribute& a = m.attributes[i];
+      const double cells = std::ldexp(1.0, a.quantization_bits) - 1;  // of the input grid
+      const double range = a.quantization_range * (std::ldexp(1.0, q[i].bits) - 1) / (cells * std::ldexp(1.0, refine));
+      draco::Options o;
+      o.SetInt("quantization_bits", q[i].bits);
+      std::string origin;
+      for (double v : a.quantization_origin) origin += (origin.empty() ? "" : " ") + exact_text(static_cast<float>(v));
+      o.SetString("quantization_origin", origin);
+      o.SetString("quantization_range", exact_text(static_cast<float>(range)));
+      encoder.options().SetAttributeOptions(int(i), o);
+    }
+    encoder.SetSpeedOptions(encoding_speed, encoding_speed);
+    encoder.SetEncodingMethod(method);
+    draco::EncoderBuffer out;
+    const draco::Status st = encoder.EncodeToBuffer(&out);
+    if (!st.ok()) throw OutputError(file, place, std::string("Draco encoding failed: ") + st.error_msg());
+    return std::vector<std::uint8_t>(reinterpret_cast<const std::uint8_t*>(out.data()),
+                                     reinterpret_cast<const std::uint8_t*>(out.data()) + out.size());
+  };
+  // Positions: new vertices between old ones (midpoints) may fall on a grid point that another
+  // one takes, which the reader would weld: the grid is refined (a bit more each time, at most
+  // kMaxRefinements) until every distinct position stays distinct, else stored losslessly.
+  long pos = -1;
+  for (std::size_t i = 0; i < m.attributes.size(); ++i)
+    if (m.attributes[i].type == draco::GeometryAttribute::POSITION && m.attributes[i].components == 3) pos = long(i);
+  const std::vector<double> no_values;
+  const std::vector<double>& want = pos >= 0 ? m.attributes[std::size_t(pos)].values : no_values;
+  const std::size_t wanted = distinct_triples(want);
+  if (pos < 0 || !inside_grid(m.attributes[std::size_t(pos)])) refine = -1;
+  int method = m.method;
+  for (;;) {
+    check_encoder_work(*mesh, q, file, place);
+    std::vector<std::uint8_t> bytes = encode(method, pos);
+    decoded = decode_draco(bytes.data(), bytes.size(), -1, file, place);
+    // Edgebreaker may split points (a non-manifold vertex): then sequential, which keeps them.
+    if (decoded.num_points != m.num_points || decoded.faces.size() != m.faces.size()) {
+      if (method == draco::MESH_SEQUENTIAL_ENCODING) break;
+      method = draco::MESH_SEQUENTIAL_ENCODING;
+      continue;
+    }
+    if (pos < 0) return bytes;
+    const std::vector<double>* got = &no_values;
+    for (const DracoAttribute& a : decoded.attributes)
+      if (a.unique_id == m.attributes[std::size_t(pos)].unique_id) got = &a.values;
+    if (distinct_triples(*got) == wanted) return bytes;
+    Quantization& pq = q[std::size_t(pos)];
+    if (pq.bits <= 0) check_positions_kept(want, *got, 0, file, place);  // (throws)
+    if (pq.bits >= m.attributes[std::size_t(pos)].quantization_bits + kMaxRefinements || pq.bits >= kMaxSymbolBits) {
+      pq.bits = 0;  // lossless: every float as it is
+      continue;
+    }
+    ++pq.bits;
+    if (refine >= 0) ++refine;
+  }
+  throw OutputError(file, place, "Draco encoding changed the number of points or faces");
 }
 
 }  // namespace wm::io::gltf

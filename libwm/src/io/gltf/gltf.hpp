@@ -183,6 +183,8 @@ struct DracoAttribute {
   int quantization_bits = 0;    // 0 = stored losslessly
   bool octahedron = false;      // normals: octahedral quantization
   double quantization_range = 0;  // quantization: the step is range / (2^bits - 1)
+  bool normalized = false;      // an integer attribute that stands for [0, 1] or [-1, 1]
+  std::vector<double> quantization_origin;  // quantization: the grid's origin (one per component)
 };
 
 struct DracoData {
@@ -205,5 +207,23 @@ DracoData decode_draco(const std::uint8_t* data, std::size_t size, int values_of
 std::vector<std::uint8_t> encode_draco(const std::uint8_t* data, std::size_t size, std::uint32_t position_id,
                                        const std::vector<double>& values, std::vector<double>& decoded,
                                        const std::string& file, const std::string& place);
+
+// The draco::DataType of a glTF component type (DT_INVALID, 0, for an unknown one).
+int draco_data_type(int component_type);
+
+// Encodes a new Draco mesh (a topology rewrite): m's faces and every attribute of m (unique id,
+// type, data type, components, values per point; float attributes quantized with their
+// quantization_bits, 0 = lossless; Draco chooses the box) with m.method (sequential, or
+// Edgebreaker; sequential if Edgebreaker changes the point count) at `encoding_speed` (0 best
+// compression … 10 fastest, for encoding and decoding). POSITION keeps every distinct position
+// distinct: on its input grid (quantization_origin and _range) while that does, else on that grid
+// refined k times (bits + k, the range chosen so that the old grid points and the midpoints
+// between them, and so on, are grid points: a midpoint subdivision needs k = its levels), else
+// with more bits on Draco's own box; beyond 24 bits, OutputError.
+// `decoded`
+// receives the new bytes decoded (every attribute, in the decoder's point order). Throws
+// OutputError for values outside their data type or counts the encoding cannot keep.
+std::vector<std::uint8_t> encode_new_draco(const DracoData& m, int encoding_speed, DracoData& decoded,
+                                           const std::string& file, const std::string& place);
 
 }  // namespace wm::io::gltf

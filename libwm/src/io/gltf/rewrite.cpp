@@ -266,7 +266,7 @@ struct Out {
     bv["buffer"] = buffer_index;
     bv["byteOffset"] = extra.size();
     bv["byteLength"] = bytes.size();
-    bv["target"] = target;
+    if (target) bv["target"] = target;  // (0: none, as for a Draco payload)
     extra.insert(extra.end(), bytes.begin(), bytes.end());
     json["bufferViews"].push_back(bv);
     return json["bufferViews"].size() - 1;
@@ -407,18 +407,49 @@ std::vector<double> skin_weight_sums(const Group& g) {
   return weight_sum;
 }
 
-// The new positions as 32-bit floats, with their min and max (required for POSITION).
-Json position_accessor(const Group& g, std::vector<std::uint8_t>& bytes, const std::string& aplace) {
+// A coordinate stored in integer type `t` (KHR_mesh_quantization): normalized, or the integer
+// itself; rounded to the nearest and clamped to the type's range.
+double quantize_position(double x, int t, bool normalized) {
+  if (normalized) return quantize_normalized(x, t);
+  switch (t) {
+    case gltf::kByte: return std::clamp(std::round(x), -128.0, 127.0);
+    case gltf::kUnsignedByte: return std::clamp(std::round(x), 0.0, 255.0);
+    case gltf::kShort: return std::clamp(std::round(x), -32768.0, 32767.0);
+    default: return std::clamp(std::round(x), 0.0, 65535.0);
+  }
+}
+
+// The new positions with their min and max (required for POSITION): as 32-bit floats, or in the
+// input accessor's integer type when it had one (KHR_mesh_quantization, also under Draco), so
+// that a quantized asset stays quantized; elements padded to 4 bytes (*stride then set).
+Json position_accessor(const Group& g, std::vector<std::uint8_t>& bytes, std::size_t& stride, const std::string& aplace) {
+  const std::string place = gltf::place_of("accessor", g.p.position);
+  const Json& old = gltf::object_at(gltf::array_member(g.a.json, "accessors", g.file), g.p.position, g.file, place);
+  const int t = int(gltf::required_uint(old, "componentType", g.file, place));
+  const bool integer = t == gltf::kByte || t == gltf::kUnsignedByte || t == gltf::kShort || t == gltf::kUnsignedShort;
+  const Json* nj = gltf::member(old, "normalized");
+  const bool normalized = integer && nj && nj->is_boolean() && nj->get<bool>();
   double lo[3], hi[3];
-  for (std::size_t i = 0; i < g.verts.size(); ++i)
+  for (std::size_t i = 0; i < g.verts.size(); ++i) {
+    const std::size_t element_start = bytes.size();
     for (std::size_t k = 0; k < 3; ++k) {
-      const double x = double(static_cast<float>(g.r.positions[3 * std::size_t(g.verts[i]) + k]));
-      put_f32(bytes, x, g.file, aplace);
+      const double p = g.r.positions[3 * std::size_t(g.verts[i]) + k];
+      double x = double(static_cast<float>(p));
+      if (integer) {
+        x = quantize_position(p, t, normalized);
+        put_int(bytes, x, t);
+      } else {
+        put_f32(bytes, x, g.file, aplace);
+      }
       if (i == 0 || x < lo[k]) lo[k] = x;
       if (i == 0 || x > hi[k]) hi[k] = x;
     }
+    while ((bytes.size() - element_start) % 4) bytes.push_back(0);
+    if (i == 0) stride = bytes.size();
+  }
   Json acc = Json::object();
-  acc["componentType"] = gltf::kFloat;
+  acc["componentType"] = integer ? t : gltf::kFloat;
+  if (normalized) acc["normalized"] = true;
   acc["count"] = g.verts.size();
   acc["type"] = "VEC3";
   acc["min"] = {lo[0], lo[1], lo[2]};
@@ -498,9 +529,53 @@ Json attribute_accessor(const Group& g, const std::string& name, std::size_t acc
   return acc;
 }
 
+// The values of dense attribute bytes: `count` elements of `nc` components of type `t`, each
+// element `stride` bytes after the previous one.
+std::vector<double> values_of_bytes(const std::vector<std::uint8_t>& bytes, int t, std::size_t nc, std::size_t stride,
+                                    std::size_t count) {
+  const std::size_t cs = gltf::component_size(t);
+  std::vector<double> v(count * nc);
+  for (std::size_t e = 0; e < count; ++e)
+    for (std::size_t c = 0; c < nc; ++c) {
+      const std::uint8_t* q = bytes.data() + e * stride + c * cs;
+      switch (t) {
+        case gltf::kByte: v[e * nc + c] = double(std::int8_t(q[0])); break;
+        case gltf::kUnsignedByte: v[e * nc + c] = q[0]; break;
+        case gltf::kShort: v[e * nc + c] = double(std::int16_t(std::uint16_t(q[0] | q[1] << 8))); break;
+        case gltf::kUnsignedShort: v[e * nc + c] = double(std::uint16_t(q[0] | q[1] << 8)); break;
+        case gltf::kFloat: { float f; std::memcpy(&f, q, 4); v[e * nc + c] = f; break; }
+        default: { std::uint32_t u; std::memcpy(&u, q, 4); v[e * nc + c] = u; break; }
+      }
+    }
+  return v;
+}
+
+// The Draco attribute that carries a rebuilt attribute (accessor `acc`, its dense `bytes`): the
+// input's attribute of that name gives the unique id, the type and the quantization bits.
+gltf::DracoAttribute draco_attribute(const Group& g, const std::string& name, const Json& acc,
+                                     const std::vector<std::uint8_t>& bytes, std::size_t stride) {
+  const Json& ids = *gltf::member(*draco_of(g.prim0), "attributes");
+  const std::uint64_t id = gltf::required_uint(ids, name.c_str(), g.file, g.place);
+  gltf::DracoAttribute d;
+  for (const gltf::DracoAttribute& x : g.sc.draco.at(g.p.draco_view).attributes)
+    if (x.unique_id == id) d = x;
+  d.unique_id = std::uint32_t(id);
+  d.values.clear();
+  const int t = acc["componentType"].get<int>();
+  const std::size_t nc = std::size_t(components_of(acc["type"].get<std::string>()));
+  d.components = int(nc);
+  d.data_type = gltf::draco_data_type(t);
+  d.normalized = acc.contains("normalized") && acc["normalized"].get<bool>();
+  d.values = values_of_bytes(bytes, t, nc, stride ? stride : nc * gltf::component_size(t), g.verts.size());
+  return d;
+}
+
 // Rebuilds one attribute set (the attributes, or one morph target) into new accessors; returns
-// the new set (name -> accessor index).
-Json rebuild_set(const Group& g, Out& out, const Json& set, bool from_draco, bool target) {
+// the new set (name -> accessor index). With `draco`, the attributes of the input's Draco map
+// get accessors without data and go into *draco instead (the primitive is compressed again).
+Json rebuild_set(const Group& g, Out& out, const Json& set, bool from_draco, bool target,
+                 std::vector<gltf::DracoAttribute>* draco = nullptr) {
+  const Json* ids = draco ? gltf::member(*draco_of(g.prim0), "attributes") : nullptr;
   Json fresh = Json::object();
   for (auto it = set.begin(); it != set.end(); ++it) {
     const std::string name = it.key();
@@ -512,14 +587,18 @@ Json rebuild_set(const Group& g, Out& out, const Json& set, bool from_draco, boo
     std::vector<std::uint8_t> bytes;
     std::size_t stride = 0;  // set when elements are padded to 4 bytes
     const Json acc = name == "POSITION" && !target
-                         ? position_accessor(g, bytes, aplace)
+                         ? position_accessor(g, bytes, stride, aplace)
                          : attribute_accessor(g, name, acc_index, from_draco, target, bytes, stride, aplace);
-    // Element sizes are multiples of 4 except small JOINTS, which are VEC4 (4 or 8 bytes).
     Json a2 = Json::object();
-    a2["bufferView"] = out.add_view(bytes, 34962);
-    const std::size_t element =
-        std::size_t(components_of(acc["type"].get<std::string>())) * gltf::component_size(acc["componentType"].get<int>());
-    if (stride > element) out.json["bufferViews"].back()["byteStride"] = stride;
+    if (ids && ids->is_object() && gltf::member(*ids, name.c_str())) {
+      draco->push_back(draco_attribute(g, name, acc, bytes, stride));
+    } else {
+      // Element sizes are multiples of 4 except small JOINTS, which are VEC4 (4 or 8 bytes).
+      a2["bufferView"] = out.add_view(bytes, 34962);
+      const std::size_t element = std::size_t(components_of(acc["type"].get<std::string>())) *
+                                  gltf::component_size(acc["componentType"].get<int>());
+      if (stride > element) out.json["bufferViews"].back()["byteStride"] = stride;
+    }
     for (auto jt = acc.begin(); jt != acc.end(); ++jt) a2[jt.key()] = jt.value();
     fresh[name] = out.add_accessor(a2);
   }
@@ -527,7 +606,7 @@ Json rebuild_set(const Group& g, Out& out, const Json& set, bool from_draco, boo
 }
 
 // New indices of one primitive's triangles (new vertices, 3 each; 16-bit while the group's
-// vertices fit), its new attributes and targets; mode and Draco extension dropped.
+// vertices fit), its new attributes and targets; mode dropped.
 void rewrite_primitive(Out& out, Json& prim, const Group& g, const std::vector<std::uint32_t>& tris,
                        const std::vector<std::uint32_t>& local, const Json& attributes, const Json& targets) {
   prim["attributes"] = attributes;
@@ -546,10 +625,50 @@ void rewrite_primitive(Out& out, Json& prim, const Group& g, const std::vector<s
   ia["type"] = "SCALAR";
   prim["indices"] = out.add_accessor(ia);
   prim.erase("mode");
-  if (g.draco) {
-    prim["extensions"].erase("KHR_draco_mesh_compression");
-    if (prim["extensions"].empty()) prim.erase("extensions");
-  }
+}
+
+// Draco's encoding and decoding speed for a primitive compressed again after a topology change
+// (0 smallest … 10 fastest): 5, the default of Draco's encoder and of gltf-transform's draco.
+constexpr int kDracoSpeed = 5;
+
+// One primitive of a Draco group compressed again (KHR_draco_mesh_compression): its triangles and
+// the group's Draco attributes in a new payload (the input's method, unique ids and quantization
+// bits), an indices accessor without data, the extension pointed at the payload, and POSITION's
+// min/max taken from the payload as it decodes.
+void rewrite_draco_primitive(Out& out, Json& prim, const Group& g, const std::vector<std::uint32_t>& tris,
+                             const std::vector<std::uint32_t>& local, const Json& attributes, const Json& targets,
+                             const std::vector<gltf::DracoAttribute>& draco, bool shared) {
+  prim["attributes"] = attributes;
+  if (!targets.is_null()) prim["targets"] = targets;
+  gltf::DracoData m;
+  m.num_points = g.verts.size();
+  m.attributes = draco;
+  // Primitives sharing the new accessors must decode their points in one order: sequential.
+  m.method = shared ? 0 : g.sc.draco.at(g.p.draco_view).method;
+  m.faces.reserve(tris.size());
+  for (std::uint32_t v : tris) m.faces.push_back(local[v]);
+  gltf::DracoData decoded;
+  const std::vector<std::uint8_t> payload = gltf::encode_new_draco(m, kDracoSpeed, decoded, g.file, g.place);
+  Json ia = Json::object();
+  ia["componentType"] = m.num_points > 65535 ? gltf::kUnsignedInt : gltf::kUnsignedShort;
+  ia["count"] = tris.size();
+  ia["type"] = "SCALAR";
+  prim["indices"] = out.add_accessor(ia);
+  prim.erase("mode");
+  prim["extensions"]["KHR_draco_mesh_compression"]["bufferView"] = out.add_view(payload, 0);
+  const std::uint64_t pid = gltf::required_uint(prim["extensions"]["KHR_draco_mesh_compression"]["attributes"],
+                                                "POSITION", g.file, g.place);
+  for (const gltf::DracoAttribute& d : decoded.attributes)
+    if (d.unique_id == pid && d.components == 3 && !d.values.empty()) {
+      std::vector<double> lo(d.values.begin(), d.values.begin() + 3), hi = lo;
+      for (std::size_t i = 0; i < d.values.size(); ++i) {
+        lo[i % 3] = std::min(lo[i % 3], d.values[i]);
+        hi[i % 3] = std::max(hi[i % 3], d.values[i]);
+      }
+      Json& pa = out.json["accessors"][attributes["POSITION"].get<std::size_t>()];
+      pa["min"] = Json(lo);
+      pa["max"] = Json(hi);
+    }
 }
 
 // Rebuilds every group of primitives that keeps faces; returns the (mesh, primitive) pairs left
@@ -566,16 +685,19 @@ std::set<std::pair<std::size_t, std::size_t>> rebuild_primitives(const Asset& a,
     if (g.verts.empty()) continue;
     g.prim0 = out.json["meshes"][p.mesh]["primitives"][p.prim];
     g.weight_sum = skin_weight_sums(g);
-    const Json attributes = rebuild_set(g, out, g.prim0["attributes"], g.draco, false);
+    std::vector<gltf::DracoAttribute> draco;  // the attributes a Draco group compresses again
+    const Json attributes = rebuild_set(g, out, g.prim0["attributes"], g.draco, false, g.draco ? &draco : nullptr);
     Json targets;
     if (g.prim0.contains("targets") && g.prim0["targets"].is_array()) {
       targets = Json::array();
       for (const Json& t : g.prim0["targets"]) targets.push_back(rebuild_set(g, out, t, false, true));
     }
-    for (std::size_t pi : group)
-      if (!tris_of[pi].empty())
-        rewrite_primitive(out, out.json["meshes"][sc.prims[pi].mesh]["primitives"][sc.prims[pi].prim], g,
-                          tris_of[pi], local, attributes, targets);
+    for (std::size_t pi : group) {
+      if (tris_of[pi].empty()) continue;
+      Json& prim = out.json["meshes"][sc.prims[pi].mesh]["primitives"][sc.prims[pi].prim];
+      if (g.draco) rewrite_draco_primitive(out, prim, g, tris_of[pi], local, attributes, targets, draco, group.size() > 1);
+      else rewrite_primitive(out, prim, g, tris_of[pi], local, attributes, targets);
+    }
     for (std::uint32_t v : g.verts) local[v] = 0xFFFFFFFFu;
   }
   return emptied;

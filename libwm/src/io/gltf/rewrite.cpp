@@ -30,12 +30,18 @@ struct Prim {
   std::size_t first = 0, count = 0;  // its source block
   long draco_view = -1;
   std::size_t face_begin = 0, face_end = 0;  // its faces in doc.mesh
+  // The triangles the weld left out of doc.mesh (they repeat a welded vertex; the file keeps
+  // them): source vertices, 3 each, and each one's ordinal among the primitive's triangles.
+  std::vector<std::uint32_t> left_out;
+  std::vector<std::uint32_t> left_out_ordinal;
 };
 
 struct Scan {
   std::vector<Prim> prims;
   std::vector<std::uint32_t> source_faces;  // 3 per doc.mesh face
   std::vector<std::uint32_t> prim_of_face;
+  std::vector<std::uint32_t> ordinal_of_face;  // per doc.mesh face: its ordinal in its primitive
+  std::size_t num_sources = 0;                 // source vertices of the document
   std::map<long, gltf::DracoData> draco;    // decoded payloads, every attribute
 };
 
@@ -92,6 +98,7 @@ Scan scan(const Document& doc, const Asset& a) {
     next += std::size_t(gltf::uint_member(accessors[acc], "count", 0, file, gltf::place_of("accessor", acc)));
   }
   if (next != doc.welded_of_source.size()) throw Error(file, "", "internal: glTF source vertices do not match");
+  sc.num_sources = next;
   for (std::size_t i = 0; i < found.size(); ++i) {
     Prim t = found[i].first;
     const long indices = found[i].second;
@@ -117,14 +124,20 @@ Scan scan(const Document& doc, const Asset& a) {
       for (std::size_t k = 0; k < t.count; ++k) idx[k] = static_cast<std::uint32_t>(k);
     }
     t.face_begin = sc.prim_of_face.size();
+    std::uint32_t ordinal = 0;
     auto emit = [&](std::uint32_t i0, std::uint32_t i1, std::uint32_t i2) {
       if (i0 >= t.count || i1 >= t.count || i2 >= t.count) throw Error(file, "", "internal: glTF index");
       const std::uint32_t s0 = std::uint32_t(t.first + i0), s1 = std::uint32_t(t.first + i1),
                           s2 = std::uint32_t(t.first + i2);
       const std::uint32_t w0 = doc.welded_of_source[s0], w1 = doc.welded_of_source[s1], w2 = doc.welded_of_source[s2];
-      if (w0 == w1 || w1 == w2 || w0 == w2) return;
+      if (w0 == w1 || w1 == w2 || w0 == w2) {
+        t.left_out.insert(t.left_out.end(), {s0, s1, s2});
+        t.left_out_ordinal.push_back(ordinal++);
+        return;
+      }
       sc.source_faces.insert(sc.source_faces.end(), {s0, s1, s2});
       sc.prim_of_face.push_back(std::uint32_t(sc.prims.size()));
+      sc.ordinal_of_face.push_back(ordinal++);
     };
     const std::size_t n = idx.size();
     const unsigned mode = modes[i];
@@ -253,7 +266,7 @@ struct Out {
     bv["buffer"] = buffer_index;
     bv["byteOffset"] = extra.size();
     bv["byteLength"] = bytes.size();
-    bv["target"] = target;
+    if (target) bv["target"] = target;  // (0: none, as for a Draco payload)
     extra.insert(extra.end(), bytes.begin(), bytes.end());
     json["bufferViews"].push_back(bv);
     return json["bufferViews"].size() - 1;
@@ -274,11 +287,45 @@ Out start_output(Asset& a) {
   return out;
 }
 
-// The new faces of each primitive (indices into r's faces), in the new order.
-std::vector<std::vector<std::uint32_t>> faces_by_primitive(const Scan& sc, const Rewrite& r) {
-  std::vector<std::vector<std::uint32_t>> faces_of(sc.prims.size());
-  for (std::size_t f = 0; f < r.num_faces(); ++f) faces_of[sc.prim_of_face[r.face_origin[f]]].push_back(std::uint32_t(f));
-  return faces_of;
+// The new vertex that keeps each old source vertex alone with weight 1 (none: 0xFFFFFFFF).
+std::vector<std::uint32_t> kept_vertices(const Rewrite& r, std::size_t num_sources) {
+  std::vector<std::uint32_t> kept(num_sources, 0xFFFFFFFFu);
+  for (std::size_t v = r.num_vertices(); v-- > 0;)
+    if (r.offsets[v + 1] == r.offsets[v] + 1 && r.weights[r.offsets[v]] == 1.0 && r.sources[r.offsets[v]] < num_sources)
+      kept[r.sources[r.offsets[v]]] = std::uint32_t(v);
+  return kept;
+}
+
+// The new triangles of each primitive, 3 new vertices each: the rewrite's faces in their order,
+// and, as write_document keeps them, the triangles the weld left out of doc.mesh whose source
+// vertices the rewrite keeps, each before the first new face whose origin came after it in the
+// file (so that an identity rewrite writes the file's triangles in the file's order, and the
+// read-back welds as the input did: dropping them would open rings the weld saw closed).
+std::vector<std::vector<std::uint32_t>> faces_by_primitive(const Scan& sc, const Rewrite& r, std::size_t num_sources) {
+  std::vector<std::vector<std::uint32_t>> new_faces(sc.prims.size());
+  for (std::size_t f = 0; f < r.num_faces(); ++f) new_faces[sc.prim_of_face[r.face_origin[f]]].push_back(std::uint32_t(f));
+  std::vector<std::uint32_t> kept;
+  for (const Prim& p : sc.prims)
+    if (!p.left_out.empty() && kept.empty()) kept = kept_vertices(r, num_sources);
+  std::vector<std::vector<std::uint32_t>> tris(sc.prims.size());
+  for (std::size_t pi = 0; pi < sc.prims.size(); ++pi) {
+    const Prim& p = sc.prims[pi];
+    std::vector<std::uint32_t>& out = tris[pi];
+    std::size_t next = 0;  // the next left-out triangle
+    auto left_out_before = [&](std::uint32_t ordinal) {
+      for (; next < p.left_out_ordinal.size() && p.left_out_ordinal[next] < ordinal; ++next) {
+        const std::uint32_t* s = &p.left_out[3 * next];
+        if (kept[s[0]] != 0xFFFFFFFFu && kept[s[1]] != 0xFFFFFFFFu && kept[s[2]] != 0xFFFFFFFFu)
+          out.insert(out.end(), {kept[s[0]], kept[s[1]], kept[s[2]]});
+      }
+    };
+    for (std::uint32_t f : new_faces[pi]) {
+      left_out_before(sc.ordinal_of_face[r.face_origin[f]]);
+      out.insert(out.end(), {r.faces[3 * std::size_t(f)], r.faces[3 * std::size_t(f) + 1], r.faces[3 * std::size_t(f) + 2]});
+    }
+    left_out_before(0xFFFFFFFFu);
+  }
+  return tris;
 }
 
 // Primitives with the same POSITION accessor, attributes, targets and Draco data share their
@@ -323,16 +370,15 @@ struct Group {
 // The group's vertices: those its faces use, sorted; local[v] set to each one's new index.
 // Primitives of the group left without faces are added to `emptied`.
 std::vector<std::uint32_t> group_vertices(const std::vector<std::size_t>& group, const Scan& sc, const Rewrite& r,
-                                          const std::vector<std::vector<std::uint32_t>>& faces_of,
+                                          const std::vector<std::vector<std::uint32_t>>& tris_of,
                                           std::vector<std::uint32_t>& local,
                                           std::set<std::pair<std::size_t, std::size_t>>& emptied,
                                           const std::string& file) {
   const Prim& p = sc.prims[group[0]];
   std::vector<std::uint32_t> verts;
   for (std::size_t pi : group) {
-    if (faces_of[pi].empty()) emptied.insert({sc.prims[pi].mesh, sc.prims[pi].prim});
-    for (std::uint32_t f : faces_of[pi])
-      for (int c = 0; c < 3; ++c) verts.push_back(r.faces[3 * std::size_t(f) + std::size_t(c)]);
+    if (tris_of[pi].empty()) emptied.insert({sc.prims[pi].mesh, sc.prims[pi].prim});
+    verts.insert(verts.end(), tris_of[pi].begin(), tris_of[pi].end());
   }
   if (verts.empty()) return verts;
   std::sort(verts.begin(), verts.end());
@@ -361,18 +407,49 @@ std::vector<double> skin_weight_sums(const Group& g) {
   return weight_sum;
 }
 
-// The new positions as 32-bit floats, with their min and max (required for POSITION).
-Json position_accessor(const Group& g, std::vector<std::uint8_t>& bytes, const std::string& aplace) {
+// A coordinate stored in integer type `t` (KHR_mesh_quantization): normalized, or the integer
+// itself; rounded to the nearest and clamped to the type's range.
+double quantize_position(double x, int t, bool normalized) {
+  if (normalized) return quantize_normalized(x, t);
+  switch (t) {
+    case gltf::kByte: return std::clamp(std::round(x), -128.0, 127.0);
+    case gltf::kUnsignedByte: return std::clamp(std::round(x), 0.0, 255.0);
+    case gltf::kShort: return std::clamp(std::round(x), -32768.0, 32767.0);
+    default: return std::clamp(std::round(x), 0.0, 65535.0);
+  }
+}
+
+// The new positions with their min and max (required for POSITION): as 32-bit floats, or in the
+// input accessor's integer type when it had one (KHR_mesh_quantization, also under Draco), so
+// that a quantized asset stays quantized; elements padded to 4 bytes (*stride then set).
+Json position_accessor(const Group& g, std::vector<std::uint8_t>& bytes, std::size_t& stride, const std::string& aplace) {
+  const std::string place = gltf::place_of("accessor", g.p.position);
+  const Json& old = gltf::object_at(gltf::array_member(g.a.json, "accessors", g.file), g.p.position, g.file, place);
+  const int t = int(gltf::required_uint(old, "componentType", g.file, place));
+  const bool integer = t == gltf::kByte || t == gltf::kUnsignedByte || t == gltf::kShort || t == gltf::kUnsignedShort;
+  const Json* nj = gltf::member(old, "normalized");
+  const bool normalized = integer && nj && nj->is_boolean() && nj->get<bool>();
   double lo[3], hi[3];
-  for (std::size_t i = 0; i < g.verts.size(); ++i)
+  for (std::size_t i = 0; i < g.verts.size(); ++i) {
+    const std::size_t element_start = bytes.size();
     for (std::size_t k = 0; k < 3; ++k) {
-      const double x = double(static_cast<float>(g.r.positions[3 * std::size_t(g.verts[i]) + k]));
-      put_f32(bytes, x, g.file, aplace);
+      const double p = g.r.positions[3 * std::size_t(g.verts[i]) + k];
+      double x = double(static_cast<float>(p));
+      if (integer) {
+        x = quantize_position(p, t, normalized);
+        put_int(bytes, x, t);
+      } else {
+        put_f32(bytes, x, g.file, aplace);
+      }
       if (i == 0 || x < lo[k]) lo[k] = x;
       if (i == 0 || x > hi[k]) hi[k] = x;
     }
+    while ((bytes.size() - element_start) % 4) bytes.push_back(0);
+    if (i == 0) stride = bytes.size();
+  }
   Json acc = Json::object();
-  acc["componentType"] = gltf::kFloat;
+  acc["componentType"] = integer ? t : gltf::kFloat;
+  if (normalized) acc["normalized"] = true;
   acc["count"] = g.verts.size();
   acc["type"] = "VEC3";
   acc["min"] = {lo[0], lo[1], lo[2]};
@@ -452,9 +529,53 @@ Json attribute_accessor(const Group& g, const std::string& name, std::size_t acc
   return acc;
 }
 
+// The values of dense attribute bytes: `count` elements of `nc` components of type `t`, each
+// element `stride` bytes after the previous one.
+std::vector<double> values_of_bytes(const std::vector<std::uint8_t>& bytes, int t, std::size_t nc, std::size_t stride,
+                                    std::size_t count) {
+  const std::size_t cs = gltf::component_size(t);
+  std::vector<double> v(count * nc);
+  for (std::size_t e = 0; e < count; ++e)
+    for (std::size_t c = 0; c < nc; ++c) {
+      const std::uint8_t* q = bytes.data() + e * stride + c * cs;
+      switch (t) {
+        case gltf::kByte: v[e * nc + c] = double(std::int8_t(q[0])); break;
+        case gltf::kUnsignedByte: v[e * nc + c] = q[0]; break;
+        case gltf::kShort: v[e * nc + c] = double(std::int16_t(std::uint16_t(q[0] | q[1] << 8))); break;
+        case gltf::kUnsignedShort: v[e * nc + c] = double(std::uint16_t(q[0] | q[1] << 8)); break;
+        case gltf::kFloat: { float f; std::memcpy(&f, q, 4); v[e * nc + c] = f; break; }
+        default: { std::uint32_t u; std::memcpy(&u, q, 4); v[e * nc + c] = u; break; }
+      }
+    }
+  return v;
+}
+
+// The Draco attribute that carries a rebuilt attribute (accessor `acc`, its dense `bytes`): the
+// input's attribute of that name gives the unique id, the type and the quantization bits.
+gltf::DracoAttribute draco_attribute(const Group& g, const std::string& name, const Json& acc,
+                                     const std::vector<std::uint8_t>& bytes, std::size_t stride) {
+  const Json& ids = *gltf::member(*draco_of(g.prim0), "attributes");
+  const std::uint64_t id = gltf::required_uint(ids, name.c_str(), g.file, g.place);
+  gltf::DracoAttribute d;
+  for (const gltf::DracoAttribute& x : g.sc.draco.at(g.p.draco_view).attributes)
+    if (x.unique_id == id) d = x;
+  d.unique_id = std::uint32_t(id);
+  d.values.clear();
+  const int t = acc["componentType"].get<int>();
+  const std::size_t nc = std::size_t(components_of(acc["type"].get<std::string>()));
+  d.components = int(nc);
+  d.data_type = gltf::draco_data_type(t);
+  d.normalized = acc.contains("normalized") && acc["normalized"].get<bool>();
+  d.values = values_of_bytes(bytes, t, nc, stride ? stride : nc * gltf::component_size(t), g.verts.size());
+  return d;
+}
+
 // Rebuilds one attribute set (the attributes, or one morph target) into new accessors; returns
-// the new set (name -> accessor index).
-Json rebuild_set(const Group& g, Out& out, const Json& set, bool from_draco, bool target) {
+// the new set (name -> accessor index). With `draco`, the attributes of the input's Draco map
+// get accessors without data and go into *draco instead (the primitive is compressed again).
+Json rebuild_set(const Group& g, Out& out, const Json& set, bool from_draco, bool target,
+                 std::vector<gltf::DracoAttribute>* draco = nullptr) {
+  const Json* ids = draco ? gltf::member(*draco_of(g.prim0), "attributes") : nullptr;
   Json fresh = Json::object();
   for (auto it = set.begin(); it != set.end(); ++it) {
     const std::string name = it.key();
@@ -466,71 +587,117 @@ Json rebuild_set(const Group& g, Out& out, const Json& set, bool from_draco, boo
     std::vector<std::uint8_t> bytes;
     std::size_t stride = 0;  // set when elements are padded to 4 bytes
     const Json acc = name == "POSITION" && !target
-                         ? position_accessor(g, bytes, aplace)
+                         ? position_accessor(g, bytes, stride, aplace)
                          : attribute_accessor(g, name, acc_index, from_draco, target, bytes, stride, aplace);
-    // Element sizes are multiples of 4 except small JOINTS, which are VEC4 (4 or 8 bytes).
     Json a2 = Json::object();
-    a2["bufferView"] = out.add_view(bytes, 34962);
-    const std::size_t element =
-        std::size_t(components_of(acc["type"].get<std::string>())) * gltf::component_size(acc["componentType"].get<int>());
-    if (stride > element) out.json["bufferViews"].back()["byteStride"] = stride;
+    if (ids && ids->is_object() && gltf::member(*ids, name.c_str())) {
+      draco->push_back(draco_attribute(g, name, acc, bytes, stride));
+    } else {
+      // Element sizes are multiples of 4 except small JOINTS, which are VEC4 (4 or 8 bytes).
+      a2["bufferView"] = out.add_view(bytes, 34962);
+      const std::size_t element = std::size_t(components_of(acc["type"].get<std::string>())) *
+                                  gltf::component_size(acc["componentType"].get<int>());
+      if (stride > element) out.json["bufferViews"].back()["byteStride"] = stride;
+    }
     for (auto jt = acc.begin(); jt != acc.end(); ++jt) a2[jt.key()] = jt.value();
     fresh[name] = out.add_accessor(a2);
   }
   return fresh;
 }
 
-// New indices of one primitive's faces (16-bit while the group's vertices fit), its new
-// attributes and targets; mode and Draco extension dropped.
-void rewrite_primitive(Out& out, Json& prim, const Group& g, const std::vector<std::uint32_t>& faces,
+// New indices of one primitive's triangles (new vertices, 3 each; 16-bit while the group's
+// vertices fit), its new attributes and targets; mode dropped.
+void rewrite_primitive(Out& out, Json& prim, const Group& g, const std::vector<std::uint32_t>& tris,
                        const std::vector<std::uint32_t>& local, const Json& attributes, const Json& targets) {
   prim["attributes"] = attributes;
   if (!targets.is_null()) prim["targets"] = targets;
   std::vector<std::uint8_t> ib;
   const bool wide = g.verts.size() > 65535;
-  for (std::uint32_t f : faces)
-    for (int c = 0; c < 3; ++c) {
-      const std::uint32_t li = local[g.r.faces[3 * std::size_t(f) + std::size_t(c)]];
-      if (wide) gltf::append_u32(ib, li);
-      else put_int(ib, li, gltf::kUnsignedShort);
-    }
+  for (std::uint32_t v : tris) {
+    const std::uint32_t li = local[v];
+    if (wide) gltf::append_u32(ib, li);
+    else put_int(ib, li, gltf::kUnsignedShort);
+  }
   Json ia = Json::object();
   ia["bufferView"] = out.add_view(ib, 34963);
   ia["componentType"] = wide ? gltf::kUnsignedInt : gltf::kUnsignedShort;
-  ia["count"] = 3 * faces.size();
+  ia["count"] = tris.size();
   ia["type"] = "SCALAR";
   prim["indices"] = out.add_accessor(ia);
   prim.erase("mode");
-  if (g.draco) {
-    prim["extensions"].erase("KHR_draco_mesh_compression");
-    if (prim["extensions"].empty()) prim.erase("extensions");
-  }
+}
+
+// Draco's encoding and decoding speed for a primitive compressed again after a topology change
+// (0 smallest … 10 fastest): 5, the default of Draco's encoder and of gltf-transform's draco.
+constexpr int kDracoSpeed = 5;
+
+// One primitive of a Draco group compressed again (KHR_draco_mesh_compression): its triangles and
+// the group's Draco attributes in a new payload (the input's method, unique ids and quantization
+// bits), an indices accessor without data, the extension pointed at the payload, and POSITION's
+// min/max taken from the payload as it decodes.
+void rewrite_draco_primitive(Out& out, Json& prim, const Group& g, const std::vector<std::uint32_t>& tris,
+                             const std::vector<std::uint32_t>& local, const Json& attributes, const Json& targets,
+                             const std::vector<gltf::DracoAttribute>& draco, bool shared) {
+  prim["attributes"] = attributes;
+  if (!targets.is_null()) prim["targets"] = targets;
+  gltf::DracoData m;
+  m.num_points = g.verts.size();
+  m.attributes = draco;
+  // Primitives sharing the new accessors must decode their points in one order: sequential.
+  m.method = shared ? 0 : g.sc.draco.at(g.p.draco_view).method;
+  m.faces.reserve(tris.size());
+  for (std::uint32_t v : tris) m.faces.push_back(local[v]);
+  gltf::DracoData decoded;
+  const std::vector<std::uint8_t> payload = gltf::encode_new_draco(m, kDracoSpeed, decoded, g.file, g.place);
+  Json ia = Json::object();
+  ia["componentType"] = m.num_points > 65535 ? gltf::kUnsignedInt : gltf::kUnsignedShort;
+  ia["count"] = tris.size();
+  ia["type"] = "SCALAR";
+  prim["indices"] = out.add_accessor(ia);
+  prim.erase("mode");
+  prim["extensions"]["KHR_draco_mesh_compression"]["bufferView"] = out.add_view(payload, 0);
+  const std::uint64_t pid = gltf::required_uint(prim["extensions"]["KHR_draco_mesh_compression"]["attributes"],
+                                                "POSITION", g.file, g.place);
+  for (const gltf::DracoAttribute& d : decoded.attributes)
+    if (d.unique_id == pid && d.components == 3 && !d.values.empty()) {
+      std::vector<double> lo(d.values.begin(), d.values.begin() + 3), hi = lo;
+      for (std::size_t i = 0; i < d.values.size(); ++i) {
+        lo[i % 3] = std::min(lo[i % 3], d.values[i]);
+        hi[i % 3] = std::max(hi[i % 3], d.values[i]);
+      }
+      Json& pa = out.json["accessors"][attributes["POSITION"].get<std::size_t>()];
+      pa["min"] = Json(lo);
+      pa["max"] = Json(hi);
+    }
 }
 
 // Rebuilds every group of primitives that keeps faces; returns the (mesh, primitive) pairs left
 // without faces.
 std::set<std::pair<std::size_t, std::size_t>> rebuild_primitives(const Asset& a, const Scan& sc, const Rewrite& r,
                                                                  Out& out, const std::string& file) {
-  const std::vector<std::vector<std::uint32_t>> faces_of = faces_by_primitive(sc, r);
+  const std::vector<std::vector<std::uint32_t>> tris_of = faces_by_primitive(sc, r, sc.num_sources);
   std::vector<std::uint32_t> local(r.num_vertices(), 0xFFFFFFFFu);
   std::set<std::pair<std::size_t, std::size_t>> emptied;
   for (const std::vector<std::size_t>& group : group_primitives(out.json, sc)) {
     const Prim& p = sc.prims[group[0]];
     Group g{a, sc, r, p, file, gltf::prim_place(p.mesh, p.prim), Json(), p.draco_view >= 0, {}, {}};
-    g.verts = group_vertices(group, sc, r, faces_of, local, emptied, file);
+    g.verts = group_vertices(group, sc, r, tris_of, local, emptied, file);
     if (g.verts.empty()) continue;
     g.prim0 = out.json["meshes"][p.mesh]["primitives"][p.prim];
     g.weight_sum = skin_weight_sums(g);
-    const Json attributes = rebuild_set(g, out, g.prim0["attributes"], g.draco, false);
+    std::vector<gltf::DracoAttribute> draco;  // the attributes a Draco group compresses again
+    const Json attributes = rebuild_set(g, out, g.prim0["attributes"], g.draco, false, g.draco ? &draco : nullptr);
     Json targets;
     if (g.prim0.contains("targets") && g.prim0["targets"].is_array()) {
       targets = Json::array();
       for (const Json& t : g.prim0["targets"]) targets.push_back(rebuild_set(g, out, t, false, true));
     }
-    for (std::size_t pi : group)
-      if (!faces_of[pi].empty())
-        rewrite_primitive(out, out.json["meshes"][sc.prims[pi].mesh]["primitives"][sc.prims[pi].prim], g,
-                          faces_of[pi], local, attributes, targets);
+    for (std::size_t pi : group) {
+      if (tris_of[pi].empty()) continue;
+      Json& prim = out.json["meshes"][sc.prims[pi].mesh]["primitives"][sc.prims[pi].prim];
+      if (g.draco) rewrite_draco_primitive(out, prim, g, tris_of[pi], local, attributes, targets, draco, group.size() > 1);
+      else rewrite_primitive(out, prim, g, tris_of[pi], local, attributes, targets);
+    }
     for (std::uint32_t v : g.verts) local[v] = 0xFFFFFFFFu;
   }
   return emptied;

@@ -554,12 +554,10 @@ TEST_CASE("wm-embed reports the z of the mark it made, and warns when the margin
   CHECK(js["warnings"].empty());
   auto det = run(tool("wm-detect") + " --json --key k " + q(dir + "/strong.obj"));
   auto jd = nlohmann::json::parse(det.out);
-  // The embedder reads its own band before synthesis, in the unmarked mesh's frame; the
-  // detector re-normalizes the written file, whose pose the mark itself moves: at the default
-  // MRMS budget (γ 0.00117 on the blob) band points move up to 1.7e-3 and 4,387 of 30,720 change
-  // map cell. Both features lose to that drift (blob: residual 98.3 → 90.8, modulus 82.3 → 73.2),
-  // not to the residual's ties: 10 %. (Reading back in the re-normalized frame would close it.)
-  CHECK(js["z"].get<double>() == doctest::Approx(jd["z"].get<double>()).epsilon(0.1));
+  // The embedder reads its mark back as the detector reads the written file: the marked mesh
+  // normalized again (the mark moves its pose), so an unattacked copy written with every digit
+  // (OBJ) shows the detector the same z to the bit.
+  CHECK(js["z"].get<double>() == jd["z"].get<double>());
   // z_needed is the default detector's threshold in z: its tests are the levels × frames.
   CHECK(js["z_needed"].get<double>() == doctest::Approx(wm::z_threshold(wm::bonferroni(1e-8, jd["tests"].get<std::size_t>()))));
   // A fortieth of the default strength leaves z ≈ 3.9, under the threshold: the warning says so

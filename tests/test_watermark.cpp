@@ -250,6 +250,65 @@ TEST_CASE("watermark: --mrms chooses gamma so that the MRMS lands just under the
   CHECK_THROWS_AS(mark_with(m, "k", bad), wm::UsageError);
 }
 
+TEST_CASE("watermark: the MRMS of the budget search through a prepared reference is compare_meshes' to the bit") {
+  const wm::Mesh m = wm::read_document_file(wmtest::source_dir() + "/data/blob.obj").mesh;
+  wm::MarkOptions o;
+  o.embed.gamma = 0.001;
+  const Marked mk = mark_with(m, "ref", o);
+  wm::CompareOptions co;
+  co.samples = 20000;
+  const wm::DistanceReference ref(m, co, "a");
+  const wm::Comparison full = wm::compare_meshes(m, mk.mesh, co, "a", "b");
+  const wm::Comparison prepared = ref.compare(mk.mesh, "b");
+  REQUIRE(full.mrms_percent > 0.0);
+  CHECK(prepared.mrms_percent == full.mrms_percent);
+  CHECK(prepared.hausdorff == full.hausdorff);
+  CHECK(prepared.mean_distance == full.mean_distance);
+  CHECK(prepared.rms == full.rms);
+  CHECK(prepared.vertex_values == full.vertex_values);
+  CHECK(ref.mrms_percent(mk.mesh, "b") == full.mrms_percent);
+  CHECK(ref.mrms_percent(m, "b") == 0.0);  // identical meshes, as compare_meshes says
+  // The same figures when the reference serves several comparisons, in any order.
+  wm::Mesh other = mk.mesh;
+  for (double& x : other.positions) x *= 1.0001;
+  CHECK(ref.mrms_percent(other, "c") == wm::compare_meshes(m, other, co).mrms_percent);
+  CHECK(ref.mrms_percent(mk.mesh, "b") == full.mrms_percent);
+  wm::Mesh flat = m;
+  for (std::size_t v = 0; v < flat.num_vertices(); ++v) flat.positions[3 * v] = flat.positions[3 * v + 1] = 0.0;
+  CHECK_THROWS_AS(ref.mrms_percent(flat, "flat"), wm::InputError);
+  CHECK_THROWS_AS(wm::DistanceReference(flat, co, "flat"), wm::InputError);
+  CHECK_THROWS_AS(wm::DistanceReference(m, wm::CompareOptions{0, 0}), wm::UsageError);
+}
+
+TEST_CASE("watermark: the z read back at marking is the z a detector finds on the unattacked copy") {
+  // The mark moves the marked mesh's pose (band points up to 1.7e-3 on the blob at the default
+  // budget, thousands of coefficients change map cell): the read-back normalizes the marked
+  // geometry again, as a detector does, so both read the same bands. Reading in the unmarked
+  // mesh's frame (the old read-back) gave z 98.3 against the detector's 90.8 on the blob.
+  const wm::Mesh blob = wm::read_document_file(wmtest::source_dir() + "/data/blob.obj").mesh;
+  for (wm::Feature feature : {wm::Feature::residual, wm::Feature::modulus}) {
+    wm::MarkOptions o;
+    o.mrms_percent = wm::kDefaultMrmsPercent;
+    const Marked mk = mark_with(blob, "read back", o);
+    wm::DetectStreamOptions d;
+    d.detect.feature = feature;
+    const wm::Verdict v = detect(mk.mesh, "read back", d);
+    if (feature == wm::DetectStreamOptions{}.detect.feature) {
+      MESSAGE("report z " << mk.report.z << ", detector z " << v.result.z << " (" << v.levels_tried << " tests)");
+      CHECK(mk.report.z == v.result.z);  // the same number, to the bit
+      CHECK(mk.report.z_needed == wm::z_threshold(wm::bonferroni(1e-8, v.levels_tried)));
+    }
+    CHECK(v.detected);
+  }
+  // Several levels: the report is the best of the default detector's tests.
+  wm::MarkOptions o;
+  o.levels = {-1, -2};
+  o.embed.gamma = 0.0004;
+  const Marked mk = mark_with(big_mesh(), "levels", o);
+  const wm::Verdict v = detect(mk.mesh, "levels");
+  CHECK(mk.report.z == v.result.z);
+}
+
 TEST_CASE("watermark: --levels marks several levels, the budget shared, the combined test reads them") {
   const wm::Mesh m = big_mesh();
   wm::MarkOptions o;

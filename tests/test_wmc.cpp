@@ -11,6 +11,8 @@
 #include "wm/document.hpp"
 #include "wm/error.hpp"
 #include "wm/normalize.hpp"
+#include "wm/pipeline.hpp"
+#include "wm/watermark.hpp"
 #include "wm/wmc.hpp"
 
 namespace {
@@ -110,6 +112,51 @@ TEST_CASE("wmc: version 2 stores positions only when they are not the (posed) so
   CHECK(wm::read_wmc(bq, "q.wmc").positions == posed.positions);
   CHECK(wm::read_wmc(bm, "m.wmc").positions == moved.positions);
   CHECK(wm::write_wmc(wm::read_wmc(bm, "m.wmc")) == bm);
+}
+
+namespace {
+
+// The stream through a .wmc file (write, read), as between two stages of the staged chain.
+wm::Stream through_wmc(const wm::Stream& s) { return wm::read_wmc(wm::write_wmc(s), s.source.name); }
+
+}  // namespace
+
+TEST_CASE("wmc: the staged chain writes the same bytes as one-shot marking (one synthesis path)") {
+  // data/blob.obj at the default MRMS budget (level 5): a re-synthesis of the staged stream from
+  // level 0 rounded the coarser vertices differently (v ≠ mid + (v − mid)) and changed 65 of its
+  // written coordinates by one ulp; every reader now synthesizes from the marked level.
+  const std::string path = wmtest::source_dir() + "/data/blob.obj";
+  const wm::MarkOptions options = [] {
+    wm::MarkOptions o;
+    o.mrms_percent = wm::kDefaultMrmsPercent;
+    return o;
+  }();
+  wm::Stream one = wm::stream_of_document(wm::read_document_file(path));
+  const wm::DocumentMark m = wm::mark_document(one, "chain", options);
+  const std::vector<std::uint8_t> one_shot = wm::write_document(one.source, m.positions).bytes;
+
+  // wm-normalize | wm-analyze | wm-embed | wm-synthesize, each stage reading the last one's .wmc.
+  wm::Stream s = wm::stream_of_document(wm::read_document_file(path));
+  wm::normalize_stream(s);
+  s = through_wmc(s);
+  wm::AnalyzeOptions ao;
+  ao.relaxed_fallback = true;
+  wm::analyze_stream(s, ao);
+  s = through_wmc(s);
+  const wm::MarkReport rep = wm::mark_stream(s, "chain", options);
+  CHECK(rep.gamma == m.report.gamma);
+  s = through_wmc(s);
+  REQUIRE(s.mark.has_value());
+  CHECK(wm::synthesis_level(s) == rep.level);
+  CHECK(wm::synthesize_positions(s) == s.positions);  // the stream's geometry is its synthesis
+  s.positions = wm::synthesize_positions(s);
+  const std::vector<std::uint8_t> staged = wm::write_document(s.source, wm::positions_in_source_pose(s)).bytes;
+  CHECK(staged.size() == one_shot.size());
+  CHECK(staged == one_shot);
+  // The route the old code took: synthesis from level 0 moves coordinates by rounding.
+  std::vector<double> from_zero = s.positions;
+  wm::synthesize_lazy(*s.hierarchy, s.wavelets, from_zero, 0);
+  CHECK(from_zero != s.positions);
 }
 
 TEST_CASE("wmc: wrong magic") {

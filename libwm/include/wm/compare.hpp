@@ -105,6 +105,41 @@ private:
 OneSidedDistance one_sided_distance(const Mesh& from, const TriangleBvh& to, std::size_t samples, std::uint64_t seed,
                                     std::vector<double>* vertex_distances = nullptr);
 
+// A mesh A prepared once for many comparisons with meshes B (the MRMS budget search of marking
+// compares one original with several marked copies): what depends on A alone is built once —
+// the check that A has a surface, its bounding-box diagonal, its cumulative face areas (the
+// samples A→B are drawn from them) and the BVH over its triangles (the samples B→A are measured
+// against it). Only B's side is built per comparison. Read-only after construction: safe to use
+// from several threads.
+class DistanceReference {
+public:
+  // Throws what compare_meshes throws for A: UsageError for options.samples 0 or too large,
+  // InputError naming `name` when A has no face of non-zero area or a face uses a vertex index
+  // out of range.
+  DistanceReference(Mesh a, const CompareOptions& options = {}, std::string name = "A");
+  ~DistanceReference();
+  DistanceReference(DistanceReference&&) noexcept;
+  DistanceReference& operator=(DistanceReference&&) noexcept;
+
+  // compare_meshes(A, b, options, name, name_b), bit for bit.
+  Comparison compare(const Mesh& b, const std::string& name_b = "B") const;
+  // compare(b, name_b).mrms_percent, bit for bit, without the per-vertex figures: the vertices
+  // enter only the max and the heat map, never the RMS, so only the 2 × samples area samples
+  // are measured (with identical meshes, 0 as compare_meshes says).
+  double mrms_percent(const Mesh& b, const std::string& name_b = "B") const;
+
+  const Mesh& mesh() const noexcept { return a_; }
+
+private:
+  Comparison compare_sampled(const Mesh& b, const std::string& name_b, bool per_vertex) const;
+  Mesh a_;
+  CompareOptions options_;
+  std::string name_;
+  std::vector<double> cumulative_area_;
+  double diagonal_ = 0;
+  TriangleBvh bvh_;
+};
+
 // The i-th of `count` stratified area samples of `mesh` (see above), for tests and tools.
 // Precondition: cumulative_area from cumulative_face_area(mesh), its last value > 0.
 std::vector<double> cumulative_face_area(const Mesh& mesh);

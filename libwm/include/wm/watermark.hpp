@@ -46,9 +46,16 @@ struct AnalyzeOptions {
 // with the reason recovery gave.
 void analyze_stream(Stream& stream, const AnalyzeOptions& options = {});
 
-// The positions of the stream rebuilt from its base and coefficients (synthesis, paper eq. 3),
-// still in the stream's frame. Requires stream.hierarchy.
+// The positions of the stream rebuilt from its coefficients (synthesis, paper eq. 3), still in
+// the stream's frame: synthesized from synthesis_level(stream) over stream.positions, the one
+// synthesis path of the library (marking, the stream reader, the last stage of the staged chain),
+// so that a staged mark and a one-shot mark give the same bytes. Requires stream.hierarchy.
 std::vector<double> synthesize_positions(const Stream& stream);
+
+// The level synthesis starts from: the (first) marked level of a marked stream, 0 otherwise.
+// Below it the coefficients are the analysis of the positions, which stay as they are: a
+// re-synthesis from level 0 would move them by rounding (v ≠ mid + (v − mid) in floating point).
+int synthesis_level(const Stream& stream);
 
 // Level argument of the tools: l ≥ 0 counts from the base, l < 0 from the finest (−1 = J−1).
 // Throws UsageError (naming `file` when given) when out of range for a hierarchy of depth J.
@@ -104,14 +111,12 @@ struct MarkReport {
   double mrms_percent = -1.0; // MRMS reached (percent of the diagonal); −1 when not measured
   EmbedCounts counts;         // summed over the levels marked
   std::size_t components_marked = 0, components_skipped = 0, components_outside = 0;
-  // The mark read back at once, in the embedder's frame (the exact-threshold z of eq. 11 over
-  // the marked band): what an unattacked copy shows a detector, up to the small drift of
-  // re-normalization: the default detector's tests (every level, and the combined test) read in
-  // the embedder's frame, the best z. z_needed is what the default detector asks for, τ(P_f / J)
-  // with P_f = 1e-8 over its tests: (the levels with a usable band, plus the combined test) ×
-  // the frame variants of the pose (exact for an asymmetric shape; for a symmetric one a variant
-  // can move a few coefficients across the pole band's edge, so the detector may count a level
-  // more or less).
+  // The mark read back at once (the exact-threshold z of eq. 11): what the default detector
+  // shows on an unattacked copy of the marked geometry in double precision — the marked mesh
+  // normalized again (the mark moves its pose a little), analysed with the embedder's
+  // hierarchy, the default detector's tests (every usable level × the frame variants of the
+  // pose), the best z. z_needed is that detector's threshold, τ(P_f / J) with P_f = 1e-8 over
+  // its J tests. A file written in single precision is read from rounded positions.
   double z = 0.0, z_needed = 0.0;
 };
 

@@ -44,9 +44,13 @@ struct Acc {
   }
 };
 
-bool has_surface(const Mesh& m) {
-  const std::vector<double> c = cumulative_face_area(m);
-  return !c.empty() && c.back() > 0;
+bool has_surface(const std::vector<double>& cumulative_area) {
+  return !cumulative_area.empty() && cumulative_area.back() > 0;
+}
+
+void check_samples(std::size_t samples) {
+  if (samples == 0 || samples > kMaxSamples)
+    throw UsageError("the number of samples must be in [1, " + std::to_string(kMaxSamples) + "]");
 }
 
 }  // namespace
@@ -108,12 +112,11 @@ std::array<double, 3> surface_sample(const Mesh& mesh, const std::vector<double>
   return {(wa * a[0] + wb * b[0]) + wc * c[0], (wa * a[1] + wb * b[1]) + wc * c[1], (wa * a[2] + wb * b[2]) + wc * c[2]};
 }
 
-OneSidedDistance one_sided_distance(const Mesh& from, const TriangleBvh& to, std::size_t samples, std::uint64_t seed,
-                                    std::vector<double>* vertex_distances) {
-  if (samples == 0 || samples > kMaxSamples)
-    throw UsageError("the sample count must be in [1, " + std::to_string(kMaxSamples) + "]");
-  const std::vector<double> cum = cumulative_face_area(from);
-  if (cum.empty() || !(cum.back() > 0)) throw InputError("", "", "no face of non-zero area: no surface to sample");
+namespace {
+
+// The area samples of one direction (mean, RMS, max over them); `cum` is cumulative_face_area(from).
+OneSidedDistance sampled_distance(const Mesh& from, const std::vector<double>& cum, const TriangleBvh& to,
+                                  std::size_t samples, std::uint64_t seed) {
   OneSidedDistance r;
   Acc area = detail::parallel_sum<Acc>(samples, [&](std::size_t i) {
     const std::array<double, 3> p = surface_sample(from, cum, i, samples, seed);
@@ -124,7 +127,12 @@ OneSidedDistance one_sided_distance(const Mesh& from, const TriangleBvh& to, std
   r.mean = area.sum / double(samples);
   r.rms = std::sqrt(area.sum2 / double(samples));
   r.max = area.max;
-  // Vertices: every vertex is measured (for heat maps); those of a face also enter the max.
+  return r;
+}
+
+// The vertices of `from`: every vertex is measured (for heat maps); those of a face also enter
+// r's max.
+void vertex_distance(const Mesh& from, const TriangleBvh& to, OneSidedDistance& r, std::vector<double>* vertex_distances) {
   const std::size_t nv = from.num_vertices();
   std::vector<std::uint8_t> used(nv, 0);
   for (std::uint32_t v : from.faces) used[v] = 1;
@@ -140,6 +148,18 @@ OneSidedDistance one_sided_distance(const Mesh& from, const TriangleBvh& to, std
       r.max = std::max(r.max, vd[v]);
       ++r.vertex_samples;
     }
+}
+
+}  // namespace
+
+OneSidedDistance one_sided_distance(const Mesh& from, const TriangleBvh& to, std::size_t samples, std::uint64_t seed,
+                                    std::vector<double>* vertex_distances) {
+  if (samples == 0 || samples > kMaxSamples)
+    throw UsageError("the sample count must be in [1, " + std::to_string(kMaxSamples) + "]");
+  const std::vector<double> cum = cumulative_face_area(from);
+  if (!has_surface(cum)) throw InputError("", "", "no face of non-zero area: no surface to sample");
+  OneSidedDistance r = sampled_distance(from, cum, to, samples, seed);
+  vertex_distance(from, to, r, vertex_distances);
   return r;
 }
 
@@ -149,52 +169,120 @@ bool same_connectivity(const Mesh& a, const Mesh& b) {
   return a.num_vertices() == b.num_vertices() && a.faces == b.faces;
 }
 
-Comparison compare_meshes(const Mesh& a, const Mesh& b, const CompareOptions& o, const std::string& name_a,
-                          const std::string& name_b) {
-  if (o.samples == 0 || o.samples > kMaxSamples)
-    throw UsageError("the number of samples must be in [1, " + std::to_string(kMaxSamples) + "]");
-  if (!has_surface(a)) throw InputError(name_a, "", "no face of non-zero area: no surface to compare");
-  if (!has_surface(b)) throw InputError(name_b, "", "no face of non-zero area: no surface to compare");
+namespace {
+
+// A's side of a comparison: built once by DistanceReference, or for one call of compare_meshes
+// (bvh null: built after the direction A→B, so that both trees are never held at once).
+struct Reference {
+  const Mesh& mesh;
+  const std::vector<double>& cumulative_area;
+  const TriangleBvh* bvh;
+  double diagonal;
+};
+
+// The per-vertex displacement figures (same connectivity).
+void displacement(const Mesh& a, const Mesh& b, Comparison& r) {
+  const std::size_t n = a.num_vertices();
+  r.vertex_values.assign(n, 0.0);
+  detail::parallel_for(n, [&](std::size_t v) {
+    r.vertex_values[v] = std::sqrt(squared_to(&a.positions[3 * v], &b.positions[3 * v]));
+  });
+  Acc d = detail::parallel_sum<Acc>(n, [&](std::size_t v) {
+    const double x = r.vertex_values[v];
+    return Acc{x, x * x, x};
+  });
+  r.max = n ? d.max : 0.0;
+  r.mean = n ? d.sum / double(n) : 0.0;
+  r.rms = n ? std::sqrt(d.sum2 / double(n)) : 0.0;
+}
+
+// The comparison of A with b (checked: both have a surface); per_vertex false leaves out what
+// only the vertices give (the max of each direction, the vertex values, the displacement).
+Comparison compare_with(const Reference& a, const Mesh& b, const std::vector<double>& cum_b, const CompareOptions& o,
+                        bool per_vertex) {
   Comparison r;
-  r.same_connectivity = same_connectivity(a, b);
-  r.bbox_diagonal = bbox_diagonal(a);
-  if (r.same_connectivity && a.positions == b.positions) {
+  r.same_connectivity = same_connectivity(a.mesh, b);
+  r.bbox_diagonal = a.diagonal;
+  if (r.same_connectivity && a.mesh.positions == b.positions) {
     // The same mesh: every distance is 0. Sampling would report rounding noise (~1e-16 of the
     // size: a sample is never exactly on its own triangle's plane), so it is skipped.
     r.max = r.mean = r.rms = 0;
-    r.vertex_values.assign(a.num_vertices(), 0.0);
+    if (per_vertex) r.vertex_values.assign(a.mesh.num_vertices(), 0.0);
     return r;
   }
   std::vector<double> a_vertex_distance;
   {
     TriangleBvh bvh_b(b);
-    r.a_to_b = one_sided_distance(a, bvh_b, o.samples, o.seed, &a_vertex_distance);
+    r.a_to_b = sampled_distance(a.mesh, a.cumulative_area, bvh_b, o.samples, o.seed);
+    if (per_vertex) vertex_distance(a.mesh, bvh_b, r.a_to_b, &a_vertex_distance);
   }
   {
-    TriangleBvh bvh_a(a);
-    r.b_to_a = one_sided_distance(b, bvh_a, o.samples, o.seed + 1);
+    std::unique_ptr<TriangleBvh> own = a.bvh ? nullptr : std::make_unique<TriangleBvh>(a.mesh);
+    const TriangleBvh& bvh_a = a.bvh ? *a.bvh : *own;
+    r.b_to_a = sampled_distance(b, cum_b, bvh_a, o.samples, o.seed + 1);
+    if (per_vertex) vertex_distance(b, bvh_a, r.b_to_a, nullptr);
   }
   r.hausdorff = std::max(r.a_to_b.max, r.b_to_a.max);
   r.mean_distance = std::max(r.a_to_b.mean, r.b_to_a.mean);
   r.rms_distance = std::max(r.a_to_b.rms, r.b_to_a.rms);
   r.mrms_percent = r.bbox_diagonal > 0 ? 100.0 * r.rms_distance / r.bbox_diagonal : 0.0;
+  if (!per_vertex) return r;
   if (r.same_connectivity) {
-    const std::size_t n = a.num_vertices();
-    r.vertex_values.assign(n, 0.0);
-    detail::parallel_for(n, [&](std::size_t v) {
-      r.vertex_values[v] = std::sqrt(squared_to(&a.positions[3 * v], &b.positions[3 * v]));
-    });
-    Acc d = detail::parallel_sum<Acc>(n, [&](std::size_t v) {
-      const double x = r.vertex_values[v];
-      return Acc{x, x * x, x};
-    });
-    r.max = n ? d.max : 0.0;
-    r.mean = n ? d.sum / double(n) : 0.0;
-    r.rms = n ? std::sqrt(d.sum2 / double(n)) : 0.0;
+    displacement(a.mesh, b, r);
   } else {
     r.vertex_values = std::move(a_vertex_distance);
   }
   return r;
+}
+
+}  // namespace
+
+Comparison compare_meshes(const Mesh& a, const Mesh& b, const CompareOptions& o, const std::string& name_a,
+                          const std::string& name_b) {
+  check_samples(o.samples);
+  const std::vector<double> cum_a = cumulative_face_area(a);
+  if (!has_surface(cum_a)) throw InputError(name_a, "", "no face of non-zero area: no surface to compare");
+  const std::vector<double> cum_b = cumulative_face_area(b);
+  if (!has_surface(cum_b)) throw InputError(name_b, "", "no face of non-zero area: no surface to compare");
+  return compare_with(Reference{a, cum_a, nullptr, bbox_diagonal(a)}, b, cum_b, o, true);
+}
+
+// ---- a prepared reference -------------------------------------------------------------------
+
+namespace {
+
+std::vector<double> checked_area(const Mesh& a, const CompareOptions& o, const std::string& name) {
+  check_samples(o.samples);
+  std::vector<double> cum = cumulative_face_area(a);
+  if (!has_surface(cum)) throw InputError(name, "", "no face of non-zero area: no surface to compare");
+  return cum;
+}
+
+}  // namespace
+
+DistanceReference::DistanceReference(Mesh a, const CompareOptions& options, std::string name)
+    : a_(std::move(a)),
+      options_(options),
+      name_(std::move(name)),
+      cumulative_area_(checked_area(a_, options_, name_)),
+      diagonal_(bbox_diagonal(a_)),
+      bvh_(a_) {}
+DistanceReference::~DistanceReference() = default;
+DistanceReference::DistanceReference(DistanceReference&&) noexcept = default;
+DistanceReference& DistanceReference::operator=(DistanceReference&&) noexcept = default;
+
+Comparison DistanceReference::compare_sampled(const Mesh& b, const std::string& name_b, bool per_vertex) const {
+  const std::vector<double> cum_b = cumulative_face_area(b);
+  if (!has_surface(cum_b)) throw InputError(name_b, "", "no face of non-zero area: no surface to compare");
+  return compare_with(Reference{a_, cumulative_area_, &bvh_, diagonal_}, b, cum_b, options_, per_vertex);
+}
+
+Comparison DistanceReference::compare(const Mesh& b, const std::string& name_b) const {
+  return compare_sampled(b, name_b, true);
+}
+
+double DistanceReference::mrms_percent(const Mesh& b, const std::string& name_b) const {
+  return compare_sampled(b, name_b, false).mrms_percent;
 }
 
 // ---- heat map -------------------------------------------------------------------------------

@@ -60,7 +60,9 @@ void analyze_stream(Stream& s, const AnalyzeOptions& options) {
 
 std::vector<double> synthesize_positions(const Stream& s) {
   if (!s.hierarchy) throw InputError(s.source.name, "", "stream has no coefficients (analyze its hierarchy first)");
-  return synthesized_lazy(*s.hierarchy, s.wavelets, s.positions);
+  std::vector<double> p = s.positions;
+  synthesize_lazy(*s.hierarchy, s.wavelets, p, synthesis_level(s));
+  return p;
 }
 
 int resolve_level(int level, int depth, const std::string& file) {
@@ -227,9 +229,10 @@ std::vector<double> split_gamma(const std::vector<int>& levels, double gamma, Le
   return w;
 }
 
-// Marks `levels` at `gamma` (split) and reads the mark back as the default detector would.
-MarkReport mark_levels(Stream& s, std::string_view key, const MarkOptions& options, const std::vector<int>& levels,
-                       double gamma) {
+// Marks `levels` at `gamma` (split): the bands, the modulation, the coefficients written back,
+// the marked geometry synthesized and the record; the report without the read-back (z).
+MarkReport modulate_levels(Stream& s, std::string_view key, const MarkOptions& options, const std::vector<int>& levels,
+                           double gamma) {
   MarkReport rep;
   rep.levels = levels;
   rep.level = levels.front();
@@ -255,37 +258,9 @@ MarkReport mark_levels(Stream& s, std::string_view key, const MarkOptions& optio
     for (std::size_t j = 0; j < b.coefficient.size(); ++j)
       for (int i = 0; i < 3; ++i) W[3 * b.coefficient[j] + i] = b.band.w[3 * j + i];
   }
-  // 2. The marked geometry: the stream's positions always hold its current geometry (coarser
-  //    levels do not move).
-  synthesize_lazy(*s.hierarchy, s.wavelets, s.positions, rep.level);
-  // 3. The mark read back in the embedder's frame by the default detector's tests; its tests
-  //    counted as StreamDetector counts them (× the frame variants of the pose).
-  DetectStreamOptions dso;
-  dso.detect.map = options.embed.map;
-  std::vector<LevelBand> bands;
-  for (int l = 0; l < s.hierarchy->depth(); ++l) {
-    LevelBand b = make_band(s, l, options.embed.map, false);
-    if (b.band.size() > 0) bands.push_back(std::move(b));
-  }
-  std::size_t variants = 1;
-  for (const ComponentPose& cp : s.pose->components) variants = std::max(variants, frame_variants(cp).size());
-  const std::size_t tests = variants * count_tests(bands.size(), dso.levels);
-  DetectOptions o = dso.detect;
-  o.p_false = bonferroni(dso.detect.p_false, std::max<std::size_t>(tests, 1));
-  std::vector<int> tested;
-  std::vector<Detector> each, combined;
-  add_tests(bands, dso.levels, o, tested, each, combined);
-  const KeyMap map(key);
-  rep.z = 0.0;
-  bool first = true;
-  for (const Detector& d : each) {
-    const double z = d.detect(map).z;
-    rep.z = first ? z : std::max(rep.z, z);
-    first = false;
-  }
-  for (const Detector& d : combined) rep.z = first ? d.detect(map).z : std::max(rep.z, d.detect(map).z);
-  rep.z_needed = z_threshold(o.p_false);
-  // 4. The record (never the key).
+  // 2. The record (never the key), then the marked geometry: the stream's positions always hold
+  //    its current geometry, synthesized from the marked level as every reader of the stream
+  //    does (synthesis_level).
   MarkRecord m;
   m.level = rep.level;
   m.gamma = rep.gammas.front();
@@ -294,21 +269,91 @@ MarkReport mark_levels(Stream& s, std::string_view key, const MarkOptions& optio
   m.pole_band_deg = options.embed.map.pole_band_deg;
   m.coefficients_marked = rep.counts.marked;
   s.mark = m;
+  synthesize_lazy(*s.hierarchy, s.wavelets, s.positions, synthesis_level(s));
   return rep;
 }
 
-// MRMS (percent of the diagonal) of the stream's geometry against `before`, in the source pose.
-double mrms_of(const Stream& s, const std::vector<double>& before) {
+// The mark of the marked stream `s` read back as a detector reads an unattacked copy of the
+// written file: the marked geometry in the source's pose, normalized again (the mark moves the
+// pose a little: docs/embedding.md "Read-back"), analysed with the embedder's hierarchy (the one
+// a detector recovers from the same connectivity), the default detector's tests over every
+// frame variant; rep.z is the best z of those tests, rep.z_needed their threshold.
+void read_back(const Stream& s, std::string_view key, const MarkOptions& options, MarkReport& rep) {
+  DetectStreamOptions dso;
+  dso.detect.map = options.embed.map;
+  Stream copy;
+  copy.source.name = s.source.name;
+  copy.source.mesh.faces = s.source.mesh.faces;
+  copy.positions = positions_in_source_pose(s);
+  const StreamDetector det(copy, *s.hierarchy, dso);
+  const Verdict v = det.detect(key);
+  rep.z = v.has_combined && !(v.combined.z <= v.result.z) ? v.combined.z : v.result.z;
+  rep.z_needed = z_threshold(bonferroni(dso.detect.p_false, std::max<std::size_t>(det.tests(), 1)));
+}
+
+// MRMS (percent of the diagonal) of the stream's geometry against `before` (the reference
+// prepared once, in the source pose).
+double mrms_of(const Stream& s, const DistanceReference& before) {
+  return before.mrms_percent(Mesh{positions_in_source_pose(s), s.source.mesh.faces}, s.source.name);
+}
+
+// The state of the stream that marking changes (the coefficients of the marked levels, the
+// positions), kept so that every attempt of the budget search starts from the unmarked stream.
+struct Unmarked {
+  std::vector<std::vector<double>> levels;
+  std::vector<double> positions;
+  std::optional<MarkRecord> mark;
+
+  Unmarked(const Stream& s, const std::vector<int>& marked) : positions(s.positions), mark(s.mark) {
+    for (int l : marked) levels.push_back(s.wavelets.levels[std::size_t(l)]);
+  }
+  void restore(Stream& s, const std::vector<int>& marked) const {
+    for (std::size_t k = 0; k < marked.size(); ++k) s.wavelets.levels[std::size_t(marked[k])] = levels[k];
+    s.positions = positions;
+    s.mark = mark;
+  }
+};
+
+// The distortion budget (MarkOptions::mrms_percent): displacement is linear in γ (but for
+// clamped moduli), so γ is scaled by budget / MRMS, a little under, until it lands within 1 %
+// below the budget; the largest γ tried within the budget is kept (every γ over it: the last
+// scale-down, whatever it gives). Leaves `s` marked at the γ chosen; the report has its MRMS.
+MarkReport mark_within_budget(Stream& s, std::string_view key, const MarkOptions& options,
+                              const std::vector<int>& levels) {
+  const double budget = *options.mrms_percent;
   CompareOptions co;
   co.samples = kMrmsSamples;
-  return compare_meshes(Mesh{before, s.source.mesh.faces}, Mesh{positions_in_source_pose(s), s.source.mesh.faces}, co,
-                        s.source.name, s.source.name)
-      .mrms_percent;
+  const DistanceReference before(Mesh{positions_in_source_pose(s), s.source.mesh.faces}, co, s.source.name);
+  const Unmarked unmarked(s, levels);
+  double gamma = options.embed.gamma > 0.0 ? options.embed.gamma : EmbedOptions{}.gamma;
+  std::optional<MarkReport> best;
+  bool marked_best = false;  // whether `s` holds the mark of `best`
+  for (int attempt = 0; attempt < kMrmsAttempts; ++attempt) {
+    if (attempt > 0) unmarked.restore(s, levels);
+    MarkReport rep = modulate_levels(s, key, options, levels, gamma);
+    rep.mrms_percent = mrms_of(s, before);
+    marked_best = rep.mrms_percent <= budget && (!best || gamma > best->gamma);
+    if (marked_best) best = rep;
+    if (!(rep.mrms_percent > 0.0)) break;  // nothing moves (no coefficient in the pole band)
+    if (rep.mrms_percent <= budget && rep.mrms_percent >= 0.99 * budget) break;
+    gamma *= 0.995 * budget / rep.mrms_percent;
+  }
+  if (marked_best) return *best;
+  unmarked.restore(s, levels);
+  if (best) {  // an earlier attempt: the same mark again
+    modulate_levels(s, key, options, levels, best->gamma);
+    return *best;
+  }
+  MarkReport rep = modulate_levels(s, key, options, levels, gamma);
+  rep.mrms_percent = mrms_of(s, before);
+  return rep;
 }
 
 }  // namespace
 
 const char* to_string(LevelSplit split) { return split == LevelSplit::coarse ? "coarse" : "equal"; }
+
+int synthesis_level(const Stream& s) { return s.mark ? s.mark->level : 0; }
 
 MarkReport mark_stream(Stream& s, std::string_view key, const MarkOptions& options) {
   validate(options.embed);
@@ -320,36 +365,10 @@ MarkReport mark_stream(Stream& s, std::string_view key, const MarkOptions& optio
   if (!s.pose)
     throw InputError(s.source.name, "", "stream is not normalized (normalize the mesh before analyzing its hierarchy)");
   const std::vector<int> levels = levels_to_mark(s, options);
-  if (!options.mrms_percent) return mark_levels(s, key, options, levels, options.embed.gamma);
-
-  // The distortion budget: displacement is linear in γ (but for clamped moduli), so γ is scaled
-  // by budget / MRMS, a little under, until it lands within 1 % below the budget; the largest γ
-  // tried within the budget is kept.
-  const double budget = *options.mrms_percent;
-  const std::vector<double> before = positions_in_source_pose(s);
-  double gamma = options.embed.gamma > 0.0 ? options.embed.gamma : EmbedOptions{}.gamma;
-  std::optional<Stream> best;
-  MarkReport best_rep;
-  for (int attempt = 0; attempt < kMrmsAttempts; ++attempt) {
-    Stream t = s;
-    MarkReport rep = mark_levels(t, key, options, levels, gamma);
-    rep.mrms_percent = mrms_of(t, before);
-    if (rep.mrms_percent <= budget && (!best || gamma > best_rep.gamma)) {
-      best = std::move(t);
-      best_rep = rep;
-    }
-    if (!(rep.mrms_percent > 0.0)) break;  // nothing moves (no coefficient in the pole band)
-    if (rep.mrms_percent <= budget && rep.mrms_percent >= 0.99 * budget) break;
-    gamma *= 0.995 * budget / rep.mrms_percent;
-  }
-  if (!best) {  // every γ tried overshot: the last scale-down, kept whatever it gives
-    Stream t = s;
-    best_rep = mark_levels(t, key, options, levels, gamma);
-    best_rep.mrms_percent = mrms_of(t, before);
-    best = std::move(t);
-  }
-  s = std::move(*best);
-  return best_rep;
+  MarkReport rep = options.mrms_percent ? mark_within_budget(s, key, options, levels)
+                                        : modulate_levels(s, key, options, levels, options.embed.gamma);
+  read_back(s, key, options, rep);
+  return rep;
 }
 
 Stream StreamDetector::start(const Stream& input, const DetectStreamOptions& options) {

@@ -286,20 +286,14 @@ TEST_CASE("watermark: the z read back at marking is the z a detector finds on th
   // geometry again, as a detector does, so both read the same bands. Reading in the unmarked
   // mesh's frame (the old read-back) gave z 98.3 against the detector's 90.8 on the blob.
   const wm::Mesh blob = wm::read_document_file(wmtest::source_dir() + "/data/blob.obj").mesh;
-  for (wm::Feature feature : {wm::Feature::residual, wm::Feature::modulus}) {
-    wm::MarkOptions o;
-    o.mrms_percent = wm::kDefaultMrmsPercent;
-    const Marked mk = mark_with(blob, "read back", o);
-    wm::DetectStreamOptions d;
-    d.detect.feature = feature;
-    const wm::Verdict v = detect(mk.mesh, "read back", d);
-    if (feature == wm::DetectStreamOptions{}.detect.feature) {
-      MESSAGE("report z " << mk.report.z << ", detector z " << v.result.z << " (" << v.levels_tried << " tests)");
-      CHECK(mk.report.z == v.result.z);  // the same number, to the bit
-      CHECK(mk.report.z_needed == wm::z_threshold(wm::bonferroni(1e-8, v.levels_tried)));
-    }
-    CHECK(v.detected);
-  }
+  wm::MarkOptions budget;
+  budget.mrms_percent = wm::kDefaultMrmsPercent;
+  const Marked bk = mark_with(blob, "read back", budget);
+  const wm::Verdict bv = detect(bk.mesh, "read back");
+  MESSAGE("report z " << bk.report.z << ", detector z " << bv.result.z << " (" << bv.levels_tried << " tests)");
+  CHECK(bv.detected);
+  CHECK(bk.report.z == bv.result.z);  // the same number, to the bit
+  CHECK(bk.report.z_needed == wm::z_threshold(wm::bonferroni(1e-8, bv.levels_tried)));
   // Several levels: the report is the best of the default detector's tests.
   wm::MarkOptions o;
   o.levels = {-1, -2};

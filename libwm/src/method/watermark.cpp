@@ -278,17 +278,26 @@ MarkReport modulate_levels(Stream& s, std::string_view key, const MarkOptions& o
 // pose a little: docs/embedding.md "Read-back"), analysed with the embedder's hierarchy (the one
 // a detector recovers from the same connectivity), the default detector's tests over every
 // frame variant; rep.z is the best z of those tests, rep.z_needed their threshold.
-void read_back(const Stream& s, std::string_view key, const MarkOptions& options, MarkReport& rep) {
+void read_back(Stream& s, std::string_view key, const MarkOptions& options, MarkReport& rep) {
   DetectStreamOptions dso;
   dso.detect.map = options.embed.map;
   Stream copy;
   copy.source.name = s.source.name;
-  copy.source.mesh.faces = s.source.mesh.faces;
   copy.positions = positions_in_source_pose(s);
-  const StreamDetector det(copy, *s.hierarchy, dso);
-  const Verdict v = det.detect(key);
+  // The faces lent to the copy, not copied (the detector keeps what it needs), and given back.
+  std::vector<std::uint32_t>& faces = s.source.mesh.faces;
+  copy.source.mesh.faces.swap(faces);
+  std::optional<StreamDetector> det;
+  try {
+    det.emplace(copy, *s.hierarchy, dso);
+  } catch (...) {
+    faces.swap(copy.source.mesh.faces);
+    throw;
+  }
+  faces.swap(copy.source.mesh.faces);
+  const Verdict v = det->detect(key);
   rep.z = v.has_combined && !(v.combined.z <= v.result.z) ? v.combined.z : v.result.z;
-  rep.z_needed = z_threshold(bonferroni(dso.detect.p_false, std::max<std::size_t>(det.tests(), 1)));
+  rep.z_needed = z_threshold(bonferroni(dso.detect.p_false, std::max<std::size_t>(det->tests(), 1)));
 }
 
 // MRMS (percent of the diagonal) of the stream's geometry against `before` (the reference

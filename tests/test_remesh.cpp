@@ -271,7 +271,7 @@ TEST_CASE("remesh: flip repair removes flipped faces of a real mesh without losi
   CHECK(e1 <= 1.05 * e0);
 }
 
-TEST_CASE("remesh: boundary corners kept with a feature angle") {
+TEST_CASE("remesh: boundary corners kept with a feature angle, and by the distance term without") {
   const wm::Mesh in = wmtest::grid_patch(12);  // flat: only the corners can be lost
   wm::RemeshOptions o;
   o.levels = 2;
@@ -281,9 +281,14 @@ TEST_CASE("remesh: boundary corners kept with a feature angle") {
   REQUIRE(r.components[0].remeshed);
   check_valid(doc, r, 2);
   CHECK(wm::compare_meshes(in, r.mesh, {20000, 1}).hausdorff < 1e-9);
+  // Without it the distance term of the collapse cost (a cut corner moves the tracked vertices
+  // near it off the input) keeps them too, at the same base size.
   o.feature_angle_degrees = 0;
-  const wm::RemeshResult cut = wm::remesh_rewrite(doc, o);
-  CHECK(wm::compare_meshes(in, cut.mesh, {20000, 1}).hausdorff > 1e-3);
+  const wm::RemeshResult plain = wm::remesh_rewrite(doc, o);
+  REQUIRE(plain.components[0].remeshed);
+  CHECK(plain.components[0].base_faces == r.components[0].base_faces);
+  check_valid(doc, plain, 2);
+  CHECK(wm::compare_meshes(in, plain.mesh, {20000, 1}).hausdorff < 1e-9);
 }
 
 TEST_CASE("remesh: what cannot be remeshed is passed through and reported") {

@@ -16,6 +16,10 @@ namespace {
 using Vec3 = std::array<double, 3>;
 
 constexpr double kLengthWeight = 0.02;  // weight of the size term of the collapse cost
+// Weight of the distance term: the ring's area times the largest squared distance by which the
+// new fan moves a vertex it covers (the removed one and those tracked in its faces), the same
+// units as the quadric (docs/remesh.md has the figures with and without it).
+constexpr double kDistanceWeight = 1.0;
 
 Vec3 sub(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
 Vec3 cross(const Vec3& a, const Vec3& b) {
@@ -61,6 +65,31 @@ struct Candidate {
   std::vector<double> uv;  // 2 per ring vertex
 };
 
+// A removed input vertex tracked in the face of the simplification that now holds it (MAPS §3:
+// every removed vertex keeps a barycentric place in the current mesh), so that a collapse is
+// priced by how far the new fan moves what it covers.
+struct Tracked {
+  std::uint32_t vertex = 0;
+  std::array<double, 3> bary{0, 0, 0};
+};
+
+// A tracked vertex (or the removed one) carried into a flattened ring: its plane point, its input position.
+struct PlanePoint {
+  double q[2] = {0, 0};
+  Vec3 x{0, 0, 0};
+  std::uint32_t vertex = 0;
+};
+
+
+// Barycentric coordinates of q in the 2D triangle abc (not clamped).
+std::array<double, 3> barycentric_2d(const double* a, const double* b, const double* c, const double* q) {
+  const double d = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+  if (!(std::fabs(d) > 0)) return {1.0 / 3, 1.0 / 3, 1.0 / 3};
+  const double l1 = ((q[0] - a[0]) * (c[1] - a[1]) - (q[1] - a[1]) * (c[0] - a[0])) / d;
+  const double l2 = ((b[0] - a[0]) * (q[1] - a[1]) - (b[1] - a[1]) * (q[0] - a[0])) / d;
+  return {1 - l1 - l2, l1, l2};
+}
+
 class Collapser {
 public:
   Collapser(const Mesh& mesh, const Features& f, const std::vector<std::size_t>& target)
@@ -75,6 +104,9 @@ private:
                std::vector<double>& uv) const;
   bool fan_valid(std::uint32_t v, const Ring& r, std::size_t iu, const std::vector<double>& uv) const;
   bool link_ok(const Ring& r, std::size_t iu) const;
+  void plane_points(std::uint32_t v, const Ring& r, const std::vector<double>& uv, std::vector<PlanePoint>& out) const;
+  double fan_error(const Ring& r, std::size_t iu, const std::vector<double>& uv, const std::vector<PlanePoint>& pts,
+                   std::vector<std::pair<std::size_t, std::array<double, 3>>>* place) const;
   bool evaluate(std::uint32_t v, Ring& r, Candidate& best) const;
   void apply(std::uint32_t v, const Ring& r, const Candidate& c);
   void initialize();
@@ -86,6 +118,7 @@ private:
   Simplified s_;
   std::vector<std::vector<std::uint32_t>> vfaces_;  // alive faces per vertex
   std::vector<Quadric> quadric_;
+  std::vector<std::vector<Tracked>> inside_;  // per face id: the removed input vertices it holds
   std::vector<std::uint32_t> stamp_;
   std::vector<char> removed_;
   std::unordered_set<std::uint64_t> feature_;
@@ -228,6 +261,69 @@ bool Collapser::link_ok(const Ring& r, std::size_t iu) const {
   return true;
 }
 
+// v (at the origin of the flattened ring) and every vertex tracked in v's faces, as plane points.
+void Collapser::plane_points(std::uint32_t v, const Ring& r, const std::vector<double>& uv,
+                             std::vector<PlanePoint>& out) const {
+  out.clear();
+  PlanePoint self;
+  self.x = p(v);
+  self.vertex = v;
+  out.push_back(self);
+  const std::size_t n = r.ring.size();
+  auto at = [&](std::uint32_t x) -> const double* {
+    static const double origin[2] = {0, 0};
+    if (x == v) return origin;
+    for (std::size_t k = 0; k < n; ++k)
+      if (r.ring[k] == x) return &uv[2 * k];
+    return origin;
+  };
+  for (std::uint32_t f : r.faces) {
+    const auto& t = s_.faces[f];
+    const double* c[3] = {at(t[0]), at(t[1]), at(t[2])};
+    for (const Tracked& tr : inside_[f]) {
+      PlanePoint pp;
+      for (int d = 0; d < 2; ++d) pp.q[d] = tr.bary[0] * c[0][d] + tr.bary[1] * c[1][d] + tr.bary[2] * c[2][d];
+      pp.x = p(tr.vertex);
+      pp.vertex = tr.vertex;
+      out.push_back(pp);
+    }
+  }
+}
+
+// The largest squared distance between a plane point's input position and where the new fan from
+// ring[iu] puts it (the fan triangle it lies most inside, clamped). With `place`, also each
+// point's fan edge i (the face (u, ring[i], ring[i+1])) and barycentric coordinates.
+double Collapser::fan_error(const Ring& r, std::size_t iu, const std::vector<double>& uv,
+                            const std::vector<PlanePoint>& pts,
+                            std::vector<std::pair<std::size_t, std::array<double, 3>>>* place) const {
+  const std::size_t n = r.ring.size(), ne = r.num_edges();
+  const Vec3 pu = p(r.ring[iu]);
+  double worst = 0;
+  for (const PlanePoint& pp : pts) {
+    double best_score = -HUGE_VAL;
+    std::size_t best_i = 0;
+    std::array<double, 3> best_b{1, 0, 0};
+    for (std::size_t i = 0; i < ne; ++i) {
+      const std::size_t j = (i + 1) % n;
+      if (i == iu || j == iu) continue;
+      const std::array<double, 3> b = barycentric_2d(&uv[2 * iu], &uv[2 * i], &uv[2 * j], pp.q);
+      const double score = std::min({b[0], b[1], b[2]});
+      if (score > best_score) best_score = score, best_i = i, best_b = b;
+    }
+    double sum = 0;
+    for (double& x : best_b) sum += (x = std::max(0.0, x));
+    if (!(sum > 0)) best_b = {1, 0, 0}, sum = 1;
+    for (double& x : best_b) x /= sum;
+    const Vec3 a = p(r.ring[best_i]), b = p(r.ring[(best_i + 1) % n]);
+    Vec3 y;
+    for (std::size_t d = 0; d < 3; ++d) y[d] = best_b[0] * pu[d] + best_b[1] * a[d] + best_b[2] * b[d];
+    const Vec3 e = sub(y, pp.x);
+    worst = std::max(worst, dot(e, e));
+    if (place) place->push_back({best_i, best_b});
+  }
+  return worst;
+}
+
 // The cheapest valid collapse of v, if any.
 bool Collapser::evaluate(std::uint32_t v, Ring& r, Candidate& best) const {
   best.cost = HUGE_VAL;
@@ -251,12 +347,21 @@ bool Collapser::evaluate(std::uint32_t v, Ring& r, Candidate& best) const {
   std::vector<double> uv;
   if (!flatten(v, r, fa, fb, uv)) return false;
   const Vec3 pv = p(v);
+  std::vector<PlanePoint> pts;
+  plane_points(v, r, uv, pts);
+  double area = 0;  // of the ring, the distance term's weight
+  for (std::uint32_t f : r.faces) {
+    const auto& t = s_.faces[f];
+    area += 0.5 * norm(cross(sub(p(t[1]), p(t[0])), sub(p(t[2]), p(t[0]))));
+  }
   for (std::size_t iu : targets) {
     const Vec3 d = sub(p(r.ring[iu]), pv);
     const double l2 = dot(d, d);
-    const double cost = quadric_[v].eval(p(r.ring[iu])) + length_weight_ * l2 * l2;
+    double cost = quadric_[v].eval(p(r.ring[iu])) + length_weight_ * l2 * l2;
     if (cost >= best.cost) continue;
     if (!fan_valid(v, r, iu, uv) || !link_ok(r, iu)) continue;
+    cost += kDistanceWeight * area * fan_error(r, iu, uv, pts, nullptr);
+    if (cost >= best.cost) continue;
     best.u = iu;
     best.cost = cost;
     best.uv = uv;
@@ -290,10 +395,19 @@ void Collapser::apply(std::uint32_t v, const Ring& r, const Candidate& c) {
       l.erase(std::find(l.begin(), l.end(), f));
     }
   }
+  // The tracked vertices of the old faces, and v, move into the new fan (before the old faces go).
+  std::vector<PlanePoint> pts;
+  plane_points(v, r, c.uv, pts);
+  std::vector<std::pair<std::size_t, std::array<double, 3>>> place;
+  fan_error(r, c.u, c.uv, pts, &place);
+  std::vector<std::uint32_t> face_of_edge(ne, kNone);
+  for (std::uint32_t f : r.faces) std::vector<Tracked>().swap(inside_[f]);
   for (std::size_t i = 0; i < ne; ++i) {
     const std::size_t j = (i + 1) % n;
     if (i == c.u || j == c.u) continue;
     const std::uint32_t nf = std::uint32_t(s_.faces.size());
+    face_of_edge[i] = nf;
+    inside_.emplace_back();
     s_.faces.push_back({u, r.ring[i], r.ring[j]});
     s_.created_by.push_back(id);
     s_.chart.push_back(s_.chart[r.faces[i]]);  // the old face over the same ring edge: same side
@@ -301,6 +415,7 @@ void Collapser::apply(std::uint32_t v, const Ring& r, const Candidate& c) {
     for (std::uint32_t x : s_.faces.back()) vfaces_[x].push_back(nf);
   }
   rec.num_new = std::uint32_t(s_.faces.size()) - rec.first_new;
+  for (std::size_t k = 0; k < pts.size(); ++k) inside_[face_of_edge[place[k].first]].push_back({pts[k].vertex, place[k].second});
   s_.records.collapses.push_back(rec);
   // A feature path through v now runs straight from u to its other neighbour on the path.
   if (f_.count[v] == 2 || !r.closed) {
@@ -342,6 +457,7 @@ void Collapser::initialize() {
   s_.collapses.assign(f_.num_components, 0);
   vfaces_.assign(nv, {});
   quadric_.assign(nv, Quadric{});
+  inside_.assign(nf, {});
   stamp_.assign(nv, 0);
   removed_.assign(nv, 0);
   feature_ = f_.edges;

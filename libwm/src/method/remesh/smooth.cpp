@@ -89,15 +89,50 @@ Vec3 position(const Mesh& m, const SurfacePoint& p) {
   return x;
 }
 
-// The new point of vertex v: the relaxed target projected onto the candidate faces.
-SurfacePoint relax(const Mesh& m, const Features& f, const Csr& nbr, const Csr& vf, const std::vector<SurfacePoint>& pts,
-                   const std::vector<Vec3>& pos, std::uint32_t v, std::vector<std::uint32_t>& cand) {
+// Area-weighted vertex normals of the input (not normalized).
+std::vector<Vec3> input_vertex_normals(const Mesh& mesh) {
+  std::vector<Vec3> vn(mesh.num_vertices(), Vec3{0, 0, 0});
+  for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
+    const std::uint32_t* t = &mesh.faces[3 * f];
+    const Vec3 a = mesh.vertex(t[0]), e1 = sub(mesh.vertex(t[1]), a), e2 = sub(mesh.vertex(t[2]), a);
+    const Vec3 c{e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+    for (int k = 0; k < 3; ++k)
+      for (std::size_t d = 0; d < 3; ++d) vn[t[k]][d] += c[d];
+  }
+  return vn;
+}
+
+// The input's unit normal at a point: its vertex normals interpolated (zero if they cancel).
+Vec3 normal_at(const Mesh& m, const std::vector<Vec3>& vn, const SurfacePoint& p) {
+  Vec3 n{0, 0, 0};
+  for (std::size_t q = 0; q < 3; ++q) {
+    const Vec3& x = vn[m.faces[3 * std::size_t(p.face) + q]];
+    const double l = std::sqrt(dot(x, x));
+    if (l > 0)
+      for (std::size_t d = 0; d < 3; ++d) n[d] += p.bary[q] * x[d] / l;
+  }
+  const double l = std::sqrt(dot(n, n));
+  if (l > 0)
+    for (double& x : n) x /= l;
+  return n;
+}
+
+// The new point of vertex v: halfway to the mean of its neighbours in the input's tangent plane
+// at v (the normal part of the move dropped, so that protrusions are not drained), projected
+// onto the candidate faces.
+SurfacePoint relax(const Mesh& m, const Features& f, const Csr& nbr, const Csr& vf, const std::vector<Vec3>& vn,
+                   const std::vector<SurfacePoint>& pts, const std::vector<Vec3>& pos, std::uint32_t v,
+                   std::vector<std::uint32_t>& cand) {
   Vec3 mean{0, 0, 0};
   const std::uint32_t b = nbr.first[v], e = nbr.first[v + 1];
   for (std::uint32_t k = b; k < e; ++k)
     for (std::size_t d = 0; d < 3; ++d) mean[d] += pos[nbr.items[k]][d];
+  Vec3 move;
+  for (std::size_t d = 0; d < 3; ++d) move[d] = 0.5 * (mean[d] / double(e - b) - pos[v][d]);
+  const Vec3 n = normal_at(m, vn, pts[v]);
+  const double along = dot(move, n);
   Vec3 target;
-  for (std::size_t d = 0; d < 3; ++d) target[d] = 0.5 * pos[v][d] + 0.5 * mean[d] / double(e - b);
+  for (std::size_t d = 0; d < 3; ++d) target[d] = pos[v][d] + move[d] - along * n[d];
   const std::uint32_t chart = f.chart[pts[v].face];
   cand.clear();
   auto around = [&](std::uint32_t face) {
@@ -131,6 +166,7 @@ void smooth_on_surface(const Mesh& mesh, const Features& features, const Mesh& s
                        int iterations, std::vector<SurfacePoint>& points) {
   if (iterations <= 0) return;
   const Csr nbr = vertex_neighbours(split), vf = vertex_faces(mesh);
+  const std::vector<Vec3> vn = input_vertex_normals(mesh);
   const std::size_t nv = split.num_vertices();
   std::vector<Vec3> pos(nv);
   std::vector<SurfacePoint> next = points;
@@ -140,7 +176,7 @@ void smooth_on_surface(const Mesh& mesh, const Features& features, const Mesh& s
       std::vector<std::uint32_t> cand;
       for (std::size_t v = r.begin(); v != r.end(); ++v)
         if (!frozen[v] && nbr.first[v] != nbr.first[v + 1])
-          next[v] = relax(mesh, features, nbr, vf, points, pos, std::uint32_t(v), cand);
+          next[v] = relax(mesh, features, nbr, vf, vn, points, pos, std::uint32_t(v), cand);
     });
     points.swap(next);
     next = points;
@@ -150,14 +186,7 @@ void smooth_on_surface(const Mesh& mesh, const Features& features, const Mesh& s
 std::size_t repair_flips(const Mesh& mesh, const Features& features, const Mesh& split, const std::vector<char>& frozen,
                          int rounds, std::vector<SurfacePoint>& points) {
   // The input's area-weighted vertex normals, interpolated at each point.
-  std::vector<Vec3> vn(mesh.num_vertices(), Vec3{0, 0, 0});
-  for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
-    const std::uint32_t* t = &mesh.faces[3 * f];
-    const Vec3 a = mesh.vertex(t[0]), e1 = sub(mesh.vertex(t[1]), a), e2 = sub(mesh.vertex(t[2]), a);
-    const Vec3 c{e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
-    for (int k = 0; k < 3; ++k)
-      for (std::size_t d = 0; d < 3; ++d) vn[t[k]][d] += c[d];
-  }
+  const std::vector<Vec3> vn = input_vertex_normals(mesh);
   const Csr nbr = vertex_neighbours(split);
   std::size_t flipped = 0;
   for (int round = 0; round <= rounds; ++round) {

@@ -327,6 +327,23 @@ TEST_CASE("remesh: what cannot be remeshed is passed through and reported") {
   CHECK_THROWS_AS(wm::remesh_rewrite(doc, o), wm::UsageError);
 }
 
+TEST_CASE("remesh: a base that cannot get small enough is refused with what limits it") {
+  // Fox is flat-shaded: every face has its own normals, so every edge is a seam and every face
+  // its own chart; no collapse can keep the charts apart.
+  REQUIRE(wmtest::have_shared_data());
+  const std::string path = wmtest::shared_data() + "/gltf-draco-testdata/Fox/glTF/Fox.gltf";
+  const wm::Document doc = wm::read_document_file(path);
+  try {
+    wm::remesh_rewrite(doc, {});
+    FAIL("no error");
+  } catch (const wm::InputError& e) {
+    const std::string what = e.what();
+    CHECK(what.find("base cannot get small enough: 576 faces left") != std::string::npos);
+    CHECK(what.find(": 576 charts") != std::string::npos);
+    CHECK(what.find(" 0 other vertices") != std::string::npos);
+  }
+}
+
 TEST_CASE("remesh: a single triangle is its own base") {
   wm::Mesh t;
   t.positions = {0, 0, 0, 1, 0, 0, 0, 1, 0};

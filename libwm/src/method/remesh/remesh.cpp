@@ -7,6 +7,7 @@
 #include <cmath>
 #include <array>
 #include <map>
+#include <unordered_set>
 
 #include "wm/error.hpp"
 #include "wm/subdivide.hpp"
@@ -47,6 +48,22 @@ std::vector<std::size_t> base_targets(const Features& f, const RemeshOptions& o)
   return t;
 }
 
+// What keeps a component's base large: its charts (each keeps at least one face), the vertices
+// no collapse may remove (a feature ends, branches or turns there: not exactly two feature
+// edges, or a locked corner or non-manifold vertex) and the others, whose collapses all failed a
+// fold, shape or link check.
+std::string blocking(const Features& f, const Simplified& s, std::uint32_t c) {
+  std::unordered_set<std::uint32_t> charts, locked, other;
+  for (std::size_t id = 0; id < s.faces.size(); ++id) {
+    if (!s.alive[id] || f.component[s.faces[id][0]] != c) continue;
+    charts.insert(s.chart[id]);
+    for (std::uint32_t v : s.faces[id]) (f.count[v] == 0 || f.count[v] == 2 ? other : locked).insert(v);
+  }
+  return std::to_string(charts.size()) + " charts (seams and features bound them; each keeps a face), " +
+         std::to_string(locked.size()) + " vertices where features end, branch or turn (never removed), " +
+         std::to_string(other.size()) + " other vertices whose every collapse fails a fold, shape or link check";
+}
+
 // Components whose base stayed too large (more than 4 times the target, and more than 4 faces).
 void judge_bases(const Features& f, const Simplified& s, const std::vector<std::size_t>& target,
                  std::vector<RemeshComponentReport>& reports, int levels) {
@@ -60,7 +77,7 @@ void judge_bases(const Features& f, const Simplified& s, const std::vector<std::
       r.reason = f.unusable[c];
     } else if (s.component_faces[c] > allowed) {
       r.reason = "base cannot get small enough: " + std::to_string(s.component_faces[c]) + " faces left, at most " +
-                 std::to_string(allowed) + " wanted (features or folds block further collapses)";
+                 std::to_string(allowed) + " wanted: " + blocking(f, s, c);
     } else {
       r.remeshed = true;
       r.base_faces = s.component_faces[c];

@@ -423,11 +423,12 @@ TEST_CASE("wm-remesh: exit codes and messages for bad input and stdin to stdout"
   CHECK_FALSE(std::ifstream(dir + "/out.obj").good());  // no partial output
   r = wmtest::run(wmtest::tool("wm-remesh") + " --levels 9 '" + dir + "/quad.obj'");
   CHECK(r.status == 2);
-  // A two-face quad: one boundary collapse leaves a one-face base, 4^3 faces after the splits,
-  // read from stdin and written to stdout.
+  // A two-face quad is its own base (a vertex on a boundary path keeps two faces: the one face
+  // left by a collapse would span its whole side), 2·4^3 faces after the splits, read from stdin
+  // and written to stdout.
   r = wmtest::run(wmtest::tool("wm-remesh") + " -q --levels 3 < '" + dir + "/quad.obj' | " + wmtest::tool("wm-analyze") +
                   " --info");
   CHECK(r.status == 0);
   CHECK(r.out.find("J = 3 levels") != std::string::npos);
-  CHECK(r.out.find("      3        45        64") != std::string::npos);
+  CHECK(r.out.find("      3        81       128") != std::string::npos);
 }

@@ -104,6 +104,7 @@ private:
                std::vector<double>& uv) const;
   bool fan_valid(std::uint32_t v, const Ring& r, std::size_t iu, const std::vector<double>& uv) const;
   bool link_ok(const Ring& r, std::size_t iu) const;
+  bool sides_kept(const Ring& r, std::size_t iu, std::size_t iw) const;
   void plane_points(std::uint32_t v, const Ring& r, const std::vector<double>& uv, std::vector<PlanePoint>& out) const;
   double fan_error(const Ring& r, std::size_t iu, const std::vector<double>& uv, const std::vector<PlanePoint>& pts,
                    std::vector<std::pair<std::size_t, std::array<double, 3>>>* place) const;
@@ -324,6 +325,30 @@ double Collapser::fan_error(const Ring& r, std::size_t iu, const std::vector<dou
   return worst;
 }
 
+// A vertex on a feature path (exactly two feature edges) must keep at least two faces on each
+// side of it: a single face there would span the whole half disk of that side, its two edges
+// along the path, and its corner triangles in the split would be degenerate (three points on the
+// feature line). Checked for the corners of the new fan, the feature edges as after the collapse
+// (ring[iw] is the other path neighbour of the removed vertex, joined to u; kNone if none).
+bool Collapser::sides_kept(const Ring& r, std::size_t iu, std::size_t iw) const {
+  const std::size_t n = r.ring.size(), ne = r.num_edges();
+  const std::uint32_t u = r.ring[iu];
+  auto feature = [&](std::uint32_t a, std::uint32_t b) {
+    if ((a == u || b == u) && iw != kNone && (a == r.ring[iw] || b == r.ring[iw])) return true;
+    return feature_.count(edge_key(a, b)) != 0;
+  };
+  for (std::size_t i = 0; i < ne; ++i) {
+    const std::size_t j = (i + 1) % n;
+    if (i == iu || j == iu) continue;
+    const std::uint32_t t[3] = {u, r.ring[i], r.ring[j]};
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t c = t[k], a = t[(k + 1) % 3], b = t[(k + 2) % 3];
+      if (f_.count[c] == 2 && feature(c, a) && feature(c, b)) return false;
+    }
+  }
+  return true;
+}
+
 // The cheapest valid collapse of v, if any.
 bool Collapser::evaluate(std::uint32_t v, Ring& r, Candidate& best) const {
   best.cost = HUGE_VAL;
@@ -360,6 +385,8 @@ bool Collapser::evaluate(std::uint32_t v, Ring& r, Candidate& best) const {
     double cost = quadric_[v].eval(p(r.ring[iu])) + length_weight_ * l2 * l2;
     if (cost >= best.cost) continue;
     if (!fan_valid(v, r, iu, uv) || !link_ok(r, iu)) continue;
+    const std::size_t iw = fa == kNone ? (r.closed ? kNone : n - 1 - iu) : (iu == fa ? fb : fa);
+    if (!sides_kept(r, iu, iw)) continue;
     cost += kDistanceWeight * area * fan_error(r, iu, uv, pts, nullptr);
     if (cost >= best.cost) continue;
     best.u = iu;

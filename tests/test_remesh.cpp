@@ -271,7 +271,7 @@ TEST_CASE("remesh: flip repair removes flipped faces of a real mesh without losi
   CHECK(e1 <= 1.05 * e0);
 }
 
-TEST_CASE("remesh: boundary corners kept with a feature angle") {
+TEST_CASE("remesh: boundary corners kept with a feature angle, and by the distance term without") {
   const wm::Mesh in = wmtest::grid_patch(12);  // flat: only the corners can be lost
   wm::RemeshOptions o;
   o.levels = 2;
@@ -281,9 +281,14 @@ TEST_CASE("remesh: boundary corners kept with a feature angle") {
   REQUIRE(r.components[0].remeshed);
   check_valid(doc, r, 2);
   CHECK(wm::compare_meshes(in, r.mesh, {20000, 1}).hausdorff < 1e-9);
+  // Without it the distance term of the collapse cost (a cut corner moves the tracked vertices
+  // near it off the input) keeps them too, at the same base size.
   o.feature_angle_degrees = 0;
-  const wm::RemeshResult cut = wm::remesh_rewrite(doc, o);
-  CHECK(wm::compare_meshes(in, cut.mesh, {20000, 1}).hausdorff > 1e-3);
+  const wm::RemeshResult plain = wm::remesh_rewrite(doc, o);
+  REQUIRE(plain.components[0].remeshed);
+  CHECK(plain.components[0].base_faces == r.components[0].base_faces);
+  check_valid(doc, plain, 2);
+  CHECK(wm::compare_meshes(in, plain.mesh, {20000, 1}).hausdorff < 1e-9);
 }
 
 TEST_CASE("remesh: what cannot be remeshed is passed through and reported") {
@@ -320,6 +325,23 @@ TEST_CASE("remesh: what cannot be remeshed is passed through and reported") {
   }
   o.levels = 9;
   CHECK_THROWS_AS(wm::remesh_rewrite(doc, o), wm::UsageError);
+}
+
+TEST_CASE("remesh: a base that cannot get small enough is refused with what limits it") {
+  // Fox is flat-shaded: every face has its own normals, so every edge is a seam and every face
+  // its own chart; no collapse can keep the charts apart.
+  REQUIRE(wmtest::have_shared_data());
+  const std::string path = wmtest::shared_data() + "/gltf-draco-testdata/Fox/glTF/Fox.gltf";
+  const wm::Document doc = wm::read_document_file(path);
+  try {
+    wm::remesh_rewrite(doc, {});
+    FAIL("no error");
+  } catch (const wm::InputError& e) {
+    const std::string what = e.what();
+    CHECK(what.find("base cannot get small enough: 576 faces left") != std::string::npos);
+    CHECK(what.find(": 576 charts") != std::string::npos);
+    CHECK(what.find(" 0 other vertices") != std::string::npos);
+  }
 }
 
 TEST_CASE("remesh: a single triangle is its own base") {
@@ -401,11 +423,12 @@ TEST_CASE("wm-remesh: exit codes and messages for bad input and stdin to stdout"
   CHECK_FALSE(std::ifstream(dir + "/out.obj").good());  // no partial output
   r = wmtest::run(wmtest::tool("wm-remesh") + " --levels 9 '" + dir + "/quad.obj'");
   CHECK(r.status == 2);
-  // A two-face quad: one boundary collapse leaves a one-face base, 4^3 faces after the splits,
-  // read from stdin and written to stdout.
+  // A two-face quad is its own base (a vertex on a boundary path keeps two faces: the one face
+  // left by a collapse would span its whole side), 2·4^3 faces after the splits, read from stdin
+  // and written to stdout.
   r = wmtest::run(wmtest::tool("wm-remesh") + " -q --levels 3 < '" + dir + "/quad.obj' | " + wmtest::tool("wm-analyze") +
                   " --info");
   CHECK(r.status == 0);
   CHECK(r.out.find("J = 3 levels") != std::string::npos);
-  CHECK(r.out.find("      3        45        64") != std::string::npos);
+  CHECK(r.out.find("      3        81       128") != std::string::npos);
 }

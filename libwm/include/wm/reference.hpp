@@ -16,7 +16,11 @@
 //    points have a partner) and the regions a simplification moved most do not bias the fit.
 //    Every start runs kStartIterations iterations on a sixteenth of the samples; the kKeptStarts
 //    with the least trimmed RMS run twice as many on a quarter; the best of those is refined on
-//    all samples until its RMS changes by less than 1e-4 of itself.
+//    all samples until its RMS changes by less than 1e-4 of itself. The first two stages pair the
+//    samples with REF's finest level M^c of at most kStartFaces faces (all of REF when it is that
+//    small): M^c lies within its finer details of REF's surface, close enough to rank the starts
+//    and bring the best near, and its closest points cost a fraction of REF's; the refinement
+//    pairs them with REF itself.
 // 2. Resampling, top-down over REF's hierarchy, in REF's coordinates:
 //    - a vertex of the base mesh M^0 takes the closest point of the aligned suspect within
 //      base_bound × REF's bounding-box diagonal, else keeps REF's position (the base is never
@@ -63,6 +67,7 @@ struct ReferenceData;
 inline constexpr int kStartIterations = 5;       // ICP iterations of each of the 24 starts
 inline constexpr std::size_t kKeptStarts = 3;   // starts carried to the second stage
 inline constexpr double kPairRadius = 0.1;      // ICP pairs: at most this × REF's bbox diagonal
+inline constexpr std::size_t kStartFaces = std::size_t(1) << 15;  // the starts' level of REF: at most this
 
 // How an odd vertex is placed from the midpoint m of its resampled parents (step 2 above).
 enum class ResampleMode {

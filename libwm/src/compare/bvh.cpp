@@ -3,6 +3,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <new>
+#include <type_traits>
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 #include <limits>
 #include <numeric>
 #include <string>
@@ -15,6 +21,35 @@
 #endif
 
 namespace wm::detail {
+
+template <class T>
+UninitializedArray<T>::UninitializedArray(std::size_t n) : size_(n) {
+  static_assert(std::is_trivially_default_constructible_v<T> && std::is_trivially_destructible_v<T>);
+  if (n == 0) return;
+  if (n > std::numeric_limits<std::size_t>::max() / sizeof(T)) throw std::bad_alloc();
+  const std::size_t bytes = n * sizeof(T);
+  constexpr std::size_t kHuge = std::size_t(1) << 21;
+  void* p = nullptr;
+  if (bytes >= kHuge) {
+    if (posix_memalign(&p, kHuge, bytes) != 0) throw std::bad_alloc();
+#ifdef MADV_HUGEPAGE
+    madvise(p, bytes, MADV_HUGEPAGE);  // advice only: without huge pages nothing changes
+#endif
+  } else {
+    p = std::malloc(bytes);
+    if (!p) throw std::bad_alloc();
+  }
+  data_.reset(static_cast<T*>(p));
+}
+
+template <class T>
+void UninitializedArray<T>::Free::operator()(T* p) const noexcept {
+  std::free(p);
+}
+
+template class UninitializedArray<SurfaceBvh::Node>;
+template class UninitializedArray<SurfaceBvh::BuildItem>;
+template class UninitializedArray<double>;
 
 namespace {
 
@@ -60,25 +95,39 @@ std::array<double, 3> closest_on_degenerate(const double* p, const double* a, co
   return best;
 }
 
-double box_squared(const double* p, const double* lo, const double* hi) {
+double box_squared(const double* p, const float* lo, const float* hi) {
   double s = 0;
   for (int k = 0; k < 3; ++k) {
-    const double d = p[k] < lo[k] ? lo[k] - p[k] : (p[k] > hi[k] ? p[k] - hi[k] : 0.0);
+    const double a = lo[k], b = hi[k];
+    const double d = p[k] < a ? a - p[k] : (p[k] > b ? p[k] - b : 0.0);
     s += d * d;
   }
   return s;
 }
 
+// x rounded to a float no greater (down) or no smaller (up) than x: a box of floats that
+// contains the double box.
+float float_down(double x) {
+  const float f = static_cast<float>(x);
+  return double(f) > x ? std::nextafter(f, -std::numeric_limits<float>::infinity()) : f;
+}
+float float_up(double x) {
+  const float f = static_cast<float>(x);
+  return double(f) < x ? std::nextafter(f, std::numeric_limits<float>::infinity()) : f;
+}
+
 // The interval of t in [-bound, bound] for which o + t·d is inside the box; false if empty.
-bool box_interval(const double* o, const double* d, double bound, const double* lo, const double* hi, double* t0,
-                  double* t1) {
+// inv[k] = 1 / d[k] (unused where d[k] = 0): products instead of quotients, the same interval to
+// an ulp of t (a NaN product, 0·∞ for a d[k] too small to invert, constrains nothing).
+bool box_interval(const double* o, const double* d, const double* inv, double bound, const float* lo, const float* hi,
+                  double* t0, double* t1) {
   double a = -bound, b = bound;
   for (int k = 0; k < 3; ++k) {
     if (d[k] == 0) {
-      if (o[k] < lo[k] || o[k] > hi[k]) return false;
+      if (o[k] < double(lo[k]) || o[k] > double(hi[k])) return false;
       continue;
     }
-    double u = (lo[k] - o[k]) / d[k], v = (hi[k] - o[k]) / d[k];
+    double u = (double(lo[k]) - o[k]) * inv[k], v = (double(hi[k]) - o[k]) * inv[k];
     if (u > v) std::swap(u, v);
     a = std::max(a, u);
     b = std::min(b, v);
@@ -189,8 +238,9 @@ void SurfaceBvh::build_node(const BuildInput& in, std::size_t node, std::size_t 
     nodes_[node].count = std::uint32_t(m);
     return;
   }
-  std::vector<BuildItem>& items = *in.items;
-  double lo[3] = {kInf, kInf, kInf}, hi[3] = {-kInf, -kInf, -kInf};
+  BuildItem* items = in.items;
+  constexpr float kFloatInf = std::numeric_limits<float>::infinity();
+  float lo[3] = {kFloatInf, kFloatInf, kFloatInf}, hi[3] = {-kFloatInf, -kFloatInf, -kFloatInf};
   for (std::size_t i = begin; i < end; ++i)
     for (int k = 0; k < 3; ++k) {
       lo[k] = std::min(lo[k], items[i].centroid[k]);
@@ -202,9 +252,8 @@ void SurfaceBvh::build_node(const BuildInput& in, std::size_t node, std::size_t 
   const std::size_t mid = begin + m / 2;
   // The centroids travel with the faces (no indirect look-up): the comparisons, hence the
   // permutation nth_element makes, are those of sorting face indices by their centroids.
-  std::nth_element(items.begin() + std::ptrdiff_t(begin), items.begin() + std::ptrdiff_t(mid),
-                   items.begin() + std::ptrdiff_t(end), [axis](const BuildItem& x, const BuildItem& y) {
-                     const double cx = x.centroid[axis], cy = y.centroid[axis];
+  std::nth_element(items + begin, items + mid, items + end, [axis](const BuildItem& x, const BuildItem& y) {
+                     const float cx = x.centroid[axis], cy = y.centroid[axis];
                      return cx != cy ? cx < cy : x.face < y.face;
                    });
   nodes_[node].first = std::uint32_t(base);
@@ -221,49 +270,59 @@ void SurfaceBvh::build_node(const BuildInput& in, std::size_t node, std::size_t 
   }
 }
 
-SurfaceBvh::SurfaceBvh(const Mesh& mesh) {
-  const std::size_t nf = mesh.num_faces(), nv = mesh.num_vertices();
+SurfaceBvh::SurfaceBvh(const Mesh& mesh) : SurfaceBvh(mesh.positions, mesh.faces) {}
+
+// Steps: check the indices; the faces' centroids; the tree (median splits); the triangles'
+// corners gathered in leaf order; the boxes, leaves first, then bottom-up.
+SurfaceBvh::SurfaceBvh(const std::vector<double>& P, const std::vector<std::uint32_t>& F) {
+  const std::size_t nf = F.size() / 3, nv = P.size() / 3;
   if (nf == 0) return;
   if (nf >= std::numeric_limits<std::uint32_t>::max() / 4)
     throw InputError("", "", "too many faces for the surface structure (" + std::to_string(nf) + ")");
-  const auto& P = mesh.positions;
-  const auto& F = mesh.faces;
-  for (std::size_t i = 0; i < F.size(); ++i)
+  for (std::size_t i = 0; i < 3 * nf; ++i)
     if (F[i] >= nv) throw InputError("", "face " + std::to_string(i / 3), "vertex index out of range");
-  std::vector<BuildItem> items(nf);
+  UninitializedArray<BuildItem> items(nf);
   detail::parallel_for(nf, [&](std::size_t f) {
-    for (std::size_t k = 0; k < 3; ++k) items[f].centroid[k] = (P[3 * F[3 * f] + k] + P[3 * F[3 * f + 1] + k]) + P[3 * F[3 * f + 2] + k];
+    for (std::size_t k = 0; k < 3; ++k)
+      items[f].centroid[k] = static_cast<float>((P[3 * F[3 * f] + k] + P[3 * F[3 * f + 1] + k]) + P[3 * F[3 * f + 2] + k]);
     items[f].face = std::uint32_t(f);
   });
   std::vector<std::pair<std::size_t, std::size_t>> table;
   count_descendants(nf, table);
-  nodes_.assign(1 + descendants(table, nf), Node{});
-  build_node(BuildInput{&items, &table}, 0, 1, 0, nf);
-  tri_.resize(9 * nf);
+  nodes_ = UninitializedArray<Node>(1 + descendants(table, nf));
+  build_node(BuildInput{&items[0], &table}, 0, 1, 0, nf);
+  tri_ = UninitializedArray<double>(9 * nf);
   detail::parallel_for(nf, [&](std::size_t i) {
     const std::size_t f = items[i].face;
     for (std::size_t c = 0; c < 3; ++c)
       for (std::size_t k = 0; k < 3; ++k) tri_[9 * i + 3 * c + k] = P[3 * F[3 * f + c] + k];
   });
-  // Bounds, bottom-up (children have larger indices than their parent).
+  set_boxes();
+}
+
+// A leaf's box from its corners (rounded outwards), in parallel; then the inner nodes' boxes,
+// bottom-up (children have larger indices than their parent): unions of floats, exact.
+void SurfaceBvh::set_boxes() {
+  detail::parallel_for(nodes_.size(), [&](std::size_t n) {
+    Node& node = nodes_[n];
+    if (node.count == 0) return;
+    double lo[3] = {kInf, kInf, kInf}, hi[3] = {-kInf, -kInf, -kInf};
+    for (std::size_t i = node.first; i < std::size_t(node.first) + node.count; ++i)
+      for (std::size_t c = 0; c < 9; ++c) {
+        lo[c % 3] = std::min(lo[c % 3], tri_[9 * i + c]);
+        hi[c % 3] = std::max(hi[c % 3], tri_[9 * i + c]);
+      }
+    for (int k = 0; k < 3; ++k) {
+      node.lo[k] = float_down(lo[k]);
+      node.hi[k] = float_up(hi[k]);
+    }
+  });
   for (std::size_t n = nodes_.size(); n-- > 0;) {
     Node& node = nodes_[n];
+    if (node.count > 0) continue;
     for (int k = 0; k < 3; ++k) {
-      node.lo[k] = kInf;
-      node.hi[k] = -kInf;
-    }
-    if (node.count > 0) {
-      for (std::size_t i = node.first; i < std::size_t(node.first) + node.count; ++i)
-        for (std::size_t c = 0; c < 9; ++c) {
-          node.lo[c % 3] = std::min(node.lo[c % 3], tri_[9 * i + c]);
-          node.hi[c % 3] = std::max(node.hi[c % 3], tri_[9 * i + c]);
-        }
-    } else {
-      for (std::uint32_t child : {node.first, node.first + 1})
-        for (int k = 0; k < 3; ++k) {
-          node.lo[k] = std::min(node.lo[k], nodes_[child].lo[k]);
-          node.hi[k] = std::max(node.hi[k], nodes_[child].hi[k]);
-        }
+      node.lo[k] = std::min(nodes_[node.first].lo[k], nodes_[node.first + 1].lo[k]);
+      node.hi[k] = std::max(nodes_[node.first].hi[k], nodes_[node.first + 1].hi[k]);
     }
   }
 }
@@ -344,9 +403,10 @@ bool SurfaceBvh::nearest_crossing(const double* o, const double* d, double bound
   if (nodes_.empty() || !(bound >= 0)) return false;
   double best = kInf, best_t = 0;
   // The smallest |t| a box can hold: 0 if its interval contains 0, else its nearer end.
+  const double inv[3] = {d[0] != 0 ? 1 / d[0] : 0.0, d[1] != 0 ? 1 / d[1] : 0.0, d[2] != 0 ? 1 / d[2] : 0.0};
   auto reach = [&](const Node& n, double* m) {
     double t0, t1;
-    if (!box_interval(o, d, bound, n.lo, n.hi, &t0, &t1)) return false;
+    if (!box_interval(o, d, inv, bound, n.lo, n.hi, &t0, &t1)) return false;
     *m = (t0 <= 0 && t1 >= 0) ? 0.0 : std::min(std::fabs(t0), std::fabs(t1));
     return true;
   };

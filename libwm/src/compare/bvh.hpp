@@ -13,12 +13,35 @@
 #include <array>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <utility>
 #include <vector>
 
 #include "wm/mesh.hpp"
 
 namespace wm::detail {
+
+// An array of a trivial type whose elements start uninitialized (std::vector would write every
+// element once before the builder writes it again). Large arrays are placed on 2 MiB boundaries
+// and, on Linux, offered transparent huge pages: a fresh 100 MB array then costs 50 page faults
+// instead of 25,000.
+template <class T>
+class UninitializedArray {
+public:
+  UninitializedArray() = default;
+  explicit UninitializedArray(std::size_t n);
+  T& operator[](std::size_t i) noexcept { return data_.get()[i]; }
+  const T& operator[](std::size_t i) const noexcept { return data_.get()[i]; }
+  std::size_t size() const noexcept { return size_; }
+  bool empty() const noexcept { return size_ == 0; }
+
+private:
+  struct Free {
+    void operator()(T* p) const noexcept;
+  };
+  std::unique_ptr<T, Free> data_;
+  std::size_t size_ = 0;
+};
 
 // The closest point of triangle abc to p: the exact region analysis (Voronoi regions of the
 // vertices, then of the edges, then the face; Ericson, "Real-Time Collision Detection", §5.1.5).
@@ -29,6 +52,9 @@ class SurfaceBvh {
 public:
   // Throws InputError when a face uses a vertex index out of range or there are too many faces.
   explicit SurfaceBvh(const Mesh& mesh);
+  // The same for the triangles `faces` (3 vertex indices each) of `positions` (3 per vertex):
+  // no Mesh needs to be assembled for a moved copy of a mesh's positions.
+  SurfaceBvh(const std::vector<double>& positions, const std::vector<std::uint32_t>& faces);
 
   // ‖p − the nearest point of the surface‖² (+∞ for a mesh without faces): compare.hpp's
   // point_triangle_squared_distance minimized over every triangle.
@@ -52,8 +78,11 @@ public:
   std::size_t num_triangles() const noexcept { return tri_.size() / 9; }
 
 private:
+  // 32 bytes: the two children of a node share a cache line. The box is rounded outwards to
+  // float, so it contains its triangles exactly and only ever prunes less than a double box; the
+  // queries measure the triangles themselves in double.
   struct Node {
-    double lo[3], hi[3];
+    float lo[3], hi[3];
     std::uint32_t first;  // leaf: first triangle; inner: first child (the second is first + 1)
     std::uint32_t count;  // leaf: triangles (> 0); inner: 0
   };
@@ -62,17 +91,18 @@ private:
   template <class Leaf>
   void descend(const double* p, const double* best, Leaf&& leaf) const;
   struct BuildItem {
-    double centroid[3];  // the sum of the face's corners
+    float centroid[3];  // the sum of the face's corners, rounded to float (it only orders faces)
     std::uint32_t face;
   };
   struct BuildInput {
-    std::vector<BuildItem>* items;  // one per face, partitioned in place into leaf order
+    BuildItem* items;  // one per face, partitioned in place into leaf order
     const std::vector<std::pair<std::size_t, std::size_t>>* table;  // (count, descendants)
   };
   void build_node(const BuildInput& in, std::size_t node, std::size_t base, std::size_t begin, std::size_t end);
+  void set_boxes();
 
-  std::vector<Node> nodes_;
-  std::vector<double> tri_;  // 9 per triangle, in leaf order
+  UninitializedArray<Node> nodes_;
+  UninitializedArray<double> tri_;  // 9 per triangle, in leaf order
 };
 
 }  // namespace wm::detail

@@ -40,6 +40,9 @@ struct ReferenceData {
   std::vector<std::vector<double>> normals;
   std::vector<std::uint32_t> level;   // vertex_levels of the hierarchy
   SurfaceBvh bvh;                     // REF's surface, for ICP
+  // REF's coarse level M^c for the ICP starts (stages A and B of align), when REF has more than
+  // kStartFaces faces; null otherwise (the starts then run on `bvh`).
+  std::unique_ptr<SurfaceBvh> start_bvh;
   Moments moments;
   Pose pose;                          // REF's normalization: the frame of the marker
   double diagonal = 0.0;
@@ -237,17 +240,18 @@ IcpState align(const detail::ReferenceData& R, const Mesh& suspect, ReferenceAli
   const std::vector<V3> few = every(16), quarter = every(4);
   const double radius = kPairRadius * R.diagonal;
   const std::vector<Similarity> S = starts(surface_moments(suspect), R.moments);
+  const SurfaceBvh& coarse = R.start_bvh ? *R.start_bvh : R.bvh;
   std::vector<std::pair<double, std::size_t>> rank;
   std::vector<IcpState> trial(S.size());
   for (std::size_t k = 0; k < S.size(); ++k) {
-    trial[k] = run_icp(R.bvh, few, o.trim, radius, S[k], kStartIterations, false);
+    trial[k] = run_icp(coarse, few, o.trim, radius, S[k], kStartIterations, false);
     rank.push_back({trial[k].rms, k});
   }
   std::sort(rank.begin(), rank.end());
   IcpState best;
   best.rms = std::numeric_limits<double>::infinity();
   for (std::size_t j = 0; j < std::min(kKeptStarts, rank.size()); ++j) {
-    IcpState st = run_icp(R.bvh, quarter, o.trim, radius, trial[rank[j].second].T, 2 * kStartIterations, false);
+    IcpState st = run_icp(coarse, quarter, o.trim, radius, trial[rank[j].second].T, 2 * kStartIterations, false);
     if (st.rms < best.rms) best = st;
   }
   IcpState fine = run_icp(R.bvh, samples, o.trim, radius, best.T, o.icp_iterations, true);
@@ -262,11 +266,12 @@ IcpState align(const detail::ReferenceData& R, const Mesh& suspect, ReferenceAli
   return fine;
 }
 
-Mesh transformed(const Mesh& m, const Similarity& T) {
-  Mesh out = m;
+// The suspect's positions moved by T (its faces are used as they are).
+std::vector<double> transformed(const Mesh& m, const Similarity& T) {
+  std::vector<double> out(m.positions.size());
   detail::parallel_for(m.num_vertices(), [&](std::size_t v) {
     const V3 y = T(vec(m.positions, v));
-    for (int k = 0; k < 3; ++k) out.positions[3 * v + std::size_t(k)] = y(k);
+    for (int k = 0; k < 3; ++k) out[3 * v + std::size_t(k)] = y(k);
   });
   return out;
 }
@@ -374,6 +379,15 @@ void resample_level(const detail::ReferenceData& R, const SurfaceBvh& suspect, i
   });
 }
 
+// The ICP starts' surface (see wm/reference.hpp, step 1): REF's finest level M^c with at most
+// kStartFaces faces, or null when REF itself has no more.
+std::unique_ptr<SurfaceBvh> start_surface(const Hierarchy& h, const Mesh& ref) {
+  if (ref.num_faces() <= kStartFaces) return nullptr;
+  for (std::size_t l = h.levels.size(); l-- > 0;)
+    if (h.levels[l].num_faces() <= kStartFaces) return std::make_unique<SurfaceBvh>(Mesh{ref.positions, h.levels[l].faces});
+  return nullptr;  // even the base is larger: the starts use REF
+}
+
 }  // namespace
 
 void validate(const ReferenceOptions& o) {
@@ -403,6 +417,7 @@ Reference::Reference(const Stream& ref, const ReferenceOptions& options) {
   d->wavelets = analyze_lazy(d->hierarchy, d->mesh.positions);
   d->level = vertex_levels(d->hierarchy);
   d->normals = level_normals(d->hierarchy, d->mesh.positions);
+  d->start_bvh = start_surface(d->hierarchy, d->mesh);
   d->moments = surface_moments(d->mesh);
   d->pose = compute_pose(d->mesh, {}, d->name);
   d->diagonal = bbox_diagonal(d->mesh);
@@ -423,7 +438,7 @@ ReferenceResult Reference::resample(const Mesh& suspect, const std::string& name
   ReferenceResult res;
   // Step 1: the similarity that brings the suspect onto REF.
   const IcpState icp = align(R, suspect, res.alignment);
-  const SurfaceBvh surface(transformed(suspect, icp.T));
+  const SurfaceBvh surface(transformed(suspect, icp.T), suspect.faces);
   // Step 2: REF's vertices on that surface, coarse to fine.
   const std::size_t nv = R.mesh.num_vertices();
   std::vector<char> used(nv, 0), resolved(nv, 0);

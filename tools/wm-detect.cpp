@@ -320,7 +320,8 @@ int main(int argc, char** argv) {
       std::shared_ptr<const wm::Reference> ref;
       if (refs) {
         ref = refs->get(in.path);
-        const wm::ReferenceResult r = ref->resample(wm::Mesh{s.positions, s.source.mesh.faces}, in.name);
+        // The suspect's positions and faces are not needed after the resampling: moved, not copied.
+        const wm::ReferenceResult r = ref->resample(wm::Mesh{std::move(s.positions), std::move(s.source.mesh.faces)}, in.name);
         ref_json = reference_json(*ref, r);
         ref_text = reference_text(r);
         s = ref->resampled_stream(r, in.name);

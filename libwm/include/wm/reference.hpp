@@ -130,7 +130,9 @@ public:
 
   // REF's source document with the resampled positions in REF's normalized frame (REF's own
   // pose, paper §4.2, attached): what StreamDetector reads with DetectStreamOptions::normalize
-  // = false. REF's pose is the marker's frame; a pose recomputed on the resampled mesh would
+  // = false. The document is REF's without its file's bytes and external resources (what the
+  // detector reads is its name, format and mesh; a 1M-face file need not be copied for each
+  // suspect): it is for detection, not for writing. REF's pose is the marker's frame; a pose recomputed on the resampled mesh would
   // move with every region the suspect lacks (a 20 % crop moves the moments enough to shift the
   // map cells). Its source name is `name` (the suspect's, for messages).
   Stream resampled_stream(const ReferenceResult& result, const std::string& name) const;

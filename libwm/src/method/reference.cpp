@@ -31,7 +31,7 @@ struct Moments {
 
 struct ReferenceData {
   std::string name;
-  Document source;
+  Document source;  // REF's, without its bytes and resources (Reference::resampled_stream)
   Mesh mesh;  // REF in its file's coordinates
   Hierarchy hierarchy;
   Wavelets wavelets;                  // REF's own coefficients: the detail directions
@@ -408,6 +408,8 @@ Reference::Reference(const Stream& ref, const ReferenceOptions& options) {
   auto d = std::make_unique<detail::ReferenceData>(std::move(m));
   d->name = ref.source.name;
   d->source = ref.source;
+  std::vector<std::uint8_t>().swap(d->source.bytes);  // not copied per suspect (resampled_stream)
+  std::vector<Resource>().swap(d->source.resources);
   d->options = options;
   HierarchyOptions ho;
   ho.name = d->name;

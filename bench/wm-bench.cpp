@@ -218,21 +218,36 @@ void bench_reference(const wm::Mesh& mesh) {
   std::vector<std::uint32_t> faces(suspect.faces.rbegin(), suspect.faces.rend());
   for (auto& f : faces) f = perm[f];
   suspect = wm::Mesh{moved, faces};
+  // CPU time (user + system, every thread) beside the wall time: on a shared machine the wall
+  // time measures the load, the CPU time the work.
+  auto cpu = [] {
+    rusage ru{};
+    getrusage(RUSAGE_SELF, &ru);
+    return double(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) + 1e-6 * double(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
+  };
   std::unique_ptr<wm::Reference> ref;
+  double c0 = cpu();
   double t_prep = best_of(1, [&] { ref = std::make_unique<wm::Reference>(s); });
+  const double c_prep = cpu() - c0;
   print_rate("prepare REF (once per reference)", nf, t_prep);
   wm::ReferenceResult r;
+  c0 = cpu();
   double t_res = best_of(2, [&] { r = ref->resample(suspect, "suspect"); });
+  const double c_res = (cpu() - c0) / 2;
   print_rate("align + resample the suspect", nf, t_res);
   wm::DetectStreamOptions o;
   o.normalize = false;
   wm::Verdict v;
+  c0 = cpu();
   double t_det = best_of(2, [&] {
     wm::StreamDetector det(ref->resampled_stream(r, "suspect"), ref->hierarchy(), o);  // REF's hierarchy, not recovered again
     v = det.detect("bench key");
   });
+  const double c_det = (cpu() - c0) / 2;
   print_rate("detect on the resampled mesh (one key)", nf, t_det);
   print_rate("per suspect (align, resample, detect)", nf, t_res + t_det);
+  std::printf("  (CPU time: prepare %.3f s; per suspect %.3f s = align + resample %.3f s + detect %.3f s)\n", c_prep,
+              c_res + c_det, c_res, c_det);
   std::printf("  (ICP %d iterations, residual %.3g, resampled %.4f; detected %s, z = %.2f at level %d)\n",
               r.alignment.iterations, r.alignment.residual, r.resampling.share(), v.detected ? "yes" : "no", v.result.z,
               v.level);

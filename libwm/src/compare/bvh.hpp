@@ -3,11 +3,12 @@
 // the sampled surface distances) and reference detection (docs/reference.md: trimmed ICP, the
 // resampling of REF's vertices on the suspect).
 //
-// Built by median splits of the triangle centroids along the widest axis (ties broken by face
-// index, so the tree is the same on every run and for any thread count; the two halves of a
-// large node are built in parallel, each into its own node block, and the blocks are joined in
-// a fixed order). Every query returns the exact optimum over all triangles, whatever the tree's
-// shape; queries are read-only, allocate nothing and are safe to call from several threads.
+// Built by median splits of the triangle centroids (rounded to float: they only order the faces)
+// along the widest axis (ties broken by face index, so the tree is the same on every run and for
+// any thread count; the two halves of a large node are built in parallel, each into its own node
+// block, and the blocks are joined in a fixed order). Every query returns the exact optimum over
+// all triangles, whatever the tree's shape; queries are read-only, allocate nothing and are safe
+// to call from several threads.
 #pragma once
 
 #include <array>

@@ -137,7 +137,7 @@ TEST_CASE("fuzz regressions: every input of fuzz/regressions/TARGET/ passes its 
       ++replayed;
     }
   }
-  CHECK(replayed >= 6);  // obj (3), draco (2), gltf (1), and what later runs add
+  CHECK(replayed >= 12);  // obj (3), draco (2), gltf (1), glb (1), meshopt (2), chain_ply (1), ply (2), and what later runs add
 }
 
 // ---- concurrent writers of one .gltf ----------------------------------------------------------

@@ -28,7 +28,8 @@
 namespace {
 
 // Validator errors per file (one node process).
-std::map<std::string, int> validator_errors(const std::vector<std::string>& files, std::map<std::string, std::string>* first = nullptr) {
+std::map<std::string, int> validator_errors(const std::vector<std::string>& files,
+                                            std::map<std::string, std::string>* first = nullptr) {
   std::map<std::string, int> out;
   for (const auto& [file, v] : wmtest::validate_gltf(files)) {
     out[file] = v.errors;
@@ -98,8 +99,7 @@ TEST_CASE("rewrite: identity topology gives the input mesh back, glTF output val
     // A Draco primitive is compressed again: Edgebreaker renumbers its points and faces.
     if (std::string(d.bytes.begin(), d.bytes.end()).find("KHR_draco_mesh_compression") != std::string::npos)
       CHECK(face_multiset(r.mesh) == face_multiset(d.mesh));
-    else
-      CHECK(face_positions(r.mesh, true) == face_positions(d.mesh, true));
+    else CHECK(face_positions(r.mesh, true) == face_positions(d.mesh, true));
   }
   std::map<std::string, std::string> first;
   auto vin = validator_errors(inputs);
@@ -115,8 +115,9 @@ TEST_CASE("rewrite: identity on OBJ, OFF, PLY (ascii and binary), STL (ascii and
   const std::string obj =
       "# cube corner\nmtllib m.mtl\nv 0 0 0 1 0 0\nv 1 0 0 0 1 0\nv 0 1 0 0 0 1\nv 0 0 1 0.5 0.5 0.5\n"
       "vt 0 0\ng a\nusemtl red\nf 1/1 3/1 2/1\nf 1 2 4\ng b\nusemtl blue\nf 1 4 3\nf 2 3 4\n";
-  const std::string off = "COFF\n4 2 0\n0 0 0 255 0 0 255\n1 0 0 0 255 0 255\n0 1 0 0 0 255 255\n1 1 0 9 9 9 255\n"
-                          "3 0 1 2 10 20 30\n3 1 3 2 40 50 60\n";
+  const std::string off =
+      "COFF\n4 2 0\n0 0 0 255 0 0 255\n1 0 0 0 255 0 255\n0 1 0 0 0 255 255\n1 1 0 9 9 9 255\n"
+      "3 0 1 2 10 20 30\n3 1 3 2 40 50 60\n";
   const std::string ply_ascii =
       "ply\nformat ascii 1.0\ncomment kept\nelement vertex 4\nproperty float x\nproperty float y\n"
       "property float z\nproperty uchar red\nproperty float u\nelement face 2\nproperty list uchar int "
@@ -142,8 +143,10 @@ TEST_CASE("rewrite: identity on OBJ, OFF, PLY (ascii and binary), STL (ascii and
       CHECK(t.find("vt 0 0\n") != std::string::npos);
       CHECK(o.warnings.empty());
     }
-    if (name == "a.off") CHECK(text_of(o) == "COFF\n4 2 0\n0 0 0 255 0 0 255\n1 0 0 0 255 0 255\n0 1 0 0 0 255 255\n"
-                                             "1 1 0 9 9 9 255\n3 0 1 2 10 20 30\n3 1 3 2 40 50 60\n");
+    if (name == "a.off")
+      CHECK(text_of(o) ==
+            "COFF\n4 2 0\n0 0 0 255 0 0 255\n1 0 0 0 255 0 255\n0 1 0 0 0 255 255\n"
+            "1 1 0 9 9 9 255\n3 0 1 2 10 20 30\n3 1 3 2 40 50 60\n");
     if (name == "a.ply") CHECK(text_of(o) == ply_ascii);
     if (name == "a.stl") CHECK(text_of(o).rfind("solid thing\n", 0) == 0);
   }
@@ -182,10 +185,11 @@ TEST_CASE("rewrite: midpoints interpolate PLY properties, OBJ colours, OFF colou
   CHECK(t.find("\n3 0 1 3 7\n3 1 2 3 7\n") != std::string::npos);
 
   // Per-corner PLY texcoords (MeshLab's face property) follow the corners.
-  wm::Document pt = doc_of("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-                           "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
-                           "property list uchar float texcoord\nend_header\n0 0 0\n2 0 0\n0 2 0\n3 0 1 2 6 0 0 1 0 0 1\n",
-                           "t.ply");
+  wm::Document pt = doc_of(
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+      "property list uchar float texcoord\nend_header\n0 0 0\n2 0 0\n0 2 0\n3 0 1 2 6 0 0 1 0 0 1\n",
+      "t.ply");
   CHECK(text_of(wm::rewrite_document(pt, r)).find("\n3 0 1 3 6 0 0 0.5 0 0 1\n3 1 2 3 6 0.5 0 1 0 0 1\n") !=
         std::string::npos);
 
@@ -193,8 +197,10 @@ TEST_CASE("rewrite: midpoints interpolate PLY properties, OBJ colours, OFF colou
   CHECK(text_of(wm::rewrite_document(o, r)).find("v 1 0 0 0.5 0.5 0\n") != std::string::npos);
   // OBJ texture coordinates and normals: kept for kept corners, interpolated (normals unit) for
   // the midpoint, appended after the input's lists.
-  wm::Document ot = doc_of("v 0 0 0\nv 2 0 0\nv 0 2 0\nvt 0 0\nvt 1 0\nvt 0 1\nvn 1 0 0\nvn 0 1 0\n"
-                           "f 1/1/1 2/2/2 3/3/2\n", "t.obj");
+  wm::Document ot = doc_of(
+      "v 0 0 0\nv 2 0 0\nv 0 2 0\nvt 0 0\nvt 1 0\nvt 0 1\nvn 1 0 0\nvn 0 1 0\n"
+      "f 1/1/1 2/2/2 3/3/2\n",
+      "t.obj");
   wm::Output oto = wm::rewrite_document(ot, r);
   const std::string tt = text_of(oto);
   CHECK(tt.find("vt 0 1\nvt 0.5 0\n") != std::string::npos);
@@ -203,7 +209,8 @@ TEST_CASE("rewrite: midpoints interpolate PLY properties, OBJ colours, OFF colou
   CHECK(oto.warnings.empty());
   wm::Document otr = wm::read_document(oto.bytes, "t.obj");
   CHECK(otr.mesh.num_faces() == 2);
-  wm::Document f = doc_of("COFF\n3 1 0\n0 0 0 255 0 0 255\n2 0 0 0 255 0 255\n0 2 0 0 0 255 255\n3 0 1 2 1 2 3\n", "m.off");
+  wm::Document f =
+      doc_of("COFF\n3 1 0\n0 0 0 255 0 0 255\n2 0 0 0 255 0 255\n0 2 0 0 0 255 255\n3 0 1 2 1 2 3\n", "m.off");
   const std::string ft = text_of(wm::rewrite_document(f, r));
   CHECK(ft.find("\n1 0 0 128 128 0 255\n") != std::string::npos);
   CHECK(ft.find("\n3 1 2 3 1 2 3\n") != std::string::npos);
@@ -278,13 +285,15 @@ TEST_CASE("crop removes F of the vertices (within one), the faces that touch the
       std::size_t expect = 0;
       for (std::size_t f = 0; f < m.num_faces(); ++f) {
         bool below = true;
-        for (int c = 0; c < 3; ++c) below = below && m.positions[3 * m.faces[3 * f + std::size_t(c)] + std::size_t(axis)] <= plane;
+        for (int c = 0; c < 3; ++c)
+          below = below && m.positions[3 * m.faces[3 * f + std::size_t(c)] + std::size_t(axis)] <= plane;
         expect += below;
       }
       CHECK(r.mesh.num_faces() == expect);
       CHECK(referenced_vertices(r.mesh) == r.mesh.num_vertices());  // orphans dropped
       CHECK(double(r.mesh.num_vertices()) <= n - double(removed));
-      for (std::size_t v = 0; v < r.mesh.num_vertices(); ++v) CHECK(r.mesh.positions[3 * v + std::size_t(axis)] <= plane);
+      for (std::size_t v = 0; v < r.mesh.num_vertices(); ++v)
+        CHECK(r.mesh.positions[3 * v + std::size_t(axis)] <= plane);
     }
   CHECK_THROWS_AS(wm::validate_attack(wm::TopologyAttack{wm::CropOptions{1.0, 0}}), wm::UsageError);
   CHECK_THROWS_AS(wm::validate_attack(wm::TopologyAttack{wm::CropOptions{-0.1, 0}}), wm::UsageError);
@@ -341,7 +350,8 @@ TEST_CASE("subdivide midpoint: semi-regular with depth = levels over the input, 
         };
         const std::vector<double> p = values("POSITION"), t = values("TEXCOORD_0");
         for (std::size_t i = 0; 3 * i < p.size(); ++i)
-          pu.push_back({float(p[3 * i]), float(p[3 * i + 1]), float(p[3 * i + 2]), float(t[2 * i]), float(t[2 * i + 1])});
+          pu.push_back(
+              {float(p[3 * i]), float(p[3 * i + 1]), float(p[3 * i + 2]), float(t[2 * i]), float(t[2 * i + 1])});
       }
     return pu;
   };
@@ -440,7 +450,8 @@ TEST_CASE("subdivide loop: OpenMesh's mesh, attributes follow the same stencils 
   for (double& x : m.positions) x += 0.05 * rng.uniform();
   std::string text = "ply\nformat ascii 1.0\nelement vertex " + std::to_string(m.num_vertices()) +
                      "\nproperty double x\nproperty double y\nproperty double z\nproperty double u\nproperty double v\n"
-                     "element face " + std::to_string(m.num_faces()) + "\nproperty list uchar int vertex_indices\nend_header\n";
+                     "element face " +
+                     std::to_string(m.num_faces()) + "\nproperty list uchar int vertex_indices\nend_header\n";
   char buf[256];
   for (std::size_t i = 0; i < m.num_vertices(); ++i) {
     std::snprintf(buf, sizeof buf, "%.17g %.17g %.17g %.17g %.17g\n", m.positions[3 * i], m.positions[3 * i + 1],
@@ -474,7 +485,8 @@ TEST_CASE("subdivide loop: OpenMesh's mesh, attributes follow the same stencils 
       if (scheme != wm::SubdivisionScheme::midpoint) {
         // Loop and sqrt3 move the old vertices (they approximate), midpoint does not.
         bool moved = false;
-        for (std::size_t i = 0; i < 3 * d.mesh.num_vertices(); ++i) moved = moved || r.mesh.positions[i] != d.mesh.positions[i];
+        for (std::size_t i = 0; i < 3 * d.mesh.num_vertices(); ++i)
+          moved = moved || r.mesh.positions[i] != d.mesh.positions[i];
         CHECK(moved);
       } else {
         for (std::size_t i = 0; i < 3 * d.mesh.num_vertices(); ++i) CHECK(r.mesh.positions[i] == d.mesh.positions[i]);
@@ -487,14 +499,16 @@ TEST_CASE("subdivide loop: OpenMesh's mesh, attributes follow the same stencils 
   CHECK(r.mesh.num_faces() == 80);
 }
 
-TEST_CASE("subdivide --scheme sqrt3: Kobbelt's step on the icosahedron (centroids, relaxed old vertices, flipped edges)") {
+TEST_CASE(
+    "subdivide --scheme sqrt3: Kobbelt's step on the icosahedron (centroids, relaxed old vertices, flipped edges)") {
   // One √3 step of a closed mesh: V' = V + F, F' = 3F; each new vertex is its face's centroid and
   // has valence 6; each old vertex keeps valence n and moves to (1 − α)v + (α/n)Σ ring with
   // α = (4 − 2 cos(2π/n))/9; every old edge is flipped, so no two old vertices stay adjacent.
   const wm::Mesh ico = wmtest::icosahedron();
   const wm::Document d = doc_of_mesh(ico, wm::Format::obj, "i.obj");
   wm::AttackReport rep;
-  const wm::Document r = wm::read_document(attack(d, wm::SubdivideOptions{1, wm::SubdivisionScheme::sqrt3}, &rep).bytes, "i.obj");
+  const wm::Document r =
+      wm::read_document(attack(d, wm::SubdivideOptions{1, wm::SubdivisionScheme::sqrt3}, &rep).bytes, "i.obj");
   REQUIRE(r.mesh.num_vertices() == 12 + 20);
   REQUIRE(r.mesh.num_faces() == 60);
   CHECK(rep.words == std::vector<std::pair<std::string, std::string>>{{"scheme", "sqrt3"}});
@@ -529,7 +543,8 @@ TEST_CASE("subdivide --scheme sqrt3: Kobbelt's step on the icosahedron (centroid
     double c[3];
     for (int k = 0; k < 3; ++k)
       c[k] = (ico.positions[3 * ico.faces[3 * f] + k] + ico.positions[3 * ico.faces[3 * f + 1] + k] +
-              ico.positions[3 * ico.faces[3 * f + 2] + k]) / 3.0;
+              ico.positions[3 * ico.faces[3 * f + 2] + k]) /
+             3.0;
     const int at = find(c);
     REQUIRE(at >= 0);
     CHECK(!old[std::size_t(at)]);
@@ -548,8 +563,10 @@ TEST_CASE("every topology attack's glTF output passes the validator") {
   const std::string tmp = wmtest::temp_dir();
   std::vector<std::string> inputs, outputs;
   std::vector<std::pair<std::string, std::string>> pairs;
-  const std::vector<wm::TopologyAttack> attacks = {wm::CropOptions{0.3, 1}, wm::ReorderOptions{3},
-                                                   wm::SubdivideOptions{1}, wm::SimplifyOptions{0.5},
+  const std::vector<wm::TopologyAttack> attacks = {wm::CropOptions{0.3, 1},
+                                                   wm::ReorderOptions{3},
+                                                   wm::SubdivideOptions{1},
+                                                   wm::SimplifyOptions{0.5},
                                                    wm::DracoOptions{11},
                                                    wm::SubdivideOptions{1, wm::SubdivisionScheme::loop},
                                                    wm::SubdivideOptions{1, wm::SubdivisionScheme::sqrt3}};
@@ -650,15 +667,18 @@ TEST_CASE("rewrite of a KHR_mesh_quantization asset: normalized UVs interpolated
   for (std::size_t v = 0; v < r.num_vertices(); ++v)
     for (std::size_t c = 0; c < 2; ++c) {
       double expected = 0;
-      for (std::size_t k = r.offsets[v]; k < r.offsets[v + 1]; ++k) expected += r.weights[k] * uv_in[2 * r.sources[k] + c];
-      worst = std::max(worst, std::fabs(wm::io::gltf::normalize_component(uv_out[2 * v + c], oi.component_type) - expected));
+      for (std::size_t k = r.offsets[v]; k < r.offsets[v + 1]; ++k)
+        expected += r.weights[k] * uv_in[2 * r.sources[k] + c];
+      worst = std::max(worst,
+                       std::fabs(wm::io::gltf::normalize_component(uv_out[2 * v + c], oi.component_type) - expected));
     }
   const double step = wm::io::gltf::normalize_component(1.0, qi.component_type);
   MESSAGE("max UV error after midpoint subdivision: " << worst << " (" << worst / step << " quantization steps)");
   CHECK(worst <= 0.5 * step + 1e-12);
   // Normals: still normalized shorts, unit length within the quantization.
   auto normal_of = [](const wm::io::gltf::Asset& a) {
-    return wm::io::gltf::resolve_accessor(a, a.json["meshes"][0]["primitives"][0]["attributes"]["NORMAL"].get<std::size_t>());
+    return wm::io::gltf::resolve_accessor(
+        a, a.json["meshes"][0]["primitives"][0]["attributes"]["NORMAL"].get<std::size_t>());
   };
   const auto ni = normal_of(qa), no = normal_of(oa);
   CHECK(no.component_type == ni.component_type);
@@ -667,7 +687,8 @@ TEST_CASE("rewrite of a KHR_mesh_quantization asset: normalized UVs interpolated
   double worst_length = 0;
   for (std::size_t v = 0; 3 * v < n.size(); ++v) {
     double len = 0;
-    for (std::size_t c = 0; c < 3; ++c) len += std::pow(wm::io::gltf::normalize_component(n[3 * v + c], no.component_type), 2);
+    for (std::size_t c = 0; c < 3; ++c)
+      len += std::pow(wm::io::gltf::normalize_component(n[3 * v + c], no.component_type), 2);
     worst_length = std::max(worst_length, std::fabs(std::sqrt(len) - 1));
   }
   CHECK(worst_length < 1e-3);
@@ -705,7 +726,8 @@ void append_le(std::vector<std::uint8_t>& bytes, T v) {
 }
 
 // A GLB of one primitive: float positions (3 per element) and unsigned-short triangles.
-std::vector<std::uint8_t> one_primitive_glb(const std::vector<float>& positions, const std::vector<std::uint16_t>& tris) {
+std::vector<std::uint8_t> one_primitive_glb(const std::vector<float>& positions,
+                                            const std::vector<std::uint16_t>& tris) {
   std::vector<std::uint8_t> bin;
   for (float x : positions) append_le(bin, x);
   const std::size_t plen = bin.size();
@@ -715,19 +737,23 @@ std::vector<std::uint8_t> one_primitive_glb(const std::vector<float>& positions,
     lo[i % 3] = std::min(lo[i % 3], positions[i]);
     hi[i % 3] = std::max(hi[i % 3], positions[i]);
   }
-  nlohmann::json j = {
-      {"asset", {{"version", "2.0"}}},
-      {"scene", 0},
-      {"scenes", {{{"nodes", {0}}}}},
-      {"nodes", {{{"mesh", 0}}}},
-      {"meshes", {{{"primitives", {{{"attributes", {{"POSITION", 0}}}, {"indices", 1}}}}}}},
-      {"accessors",
-       {{{"bufferView", 0}, {"componentType", 5126}, {"count", positions.size() / 3}, {"type", "VEC3"}, {"min", lo}, {"max", hi}},
-        {{"bufferView", 1}, {"componentType", 5123}, {"count", tris.size()}, {"type", "SCALAR"}}}},
-      {"bufferViews",
-       {{{"buffer", 0}, {"byteLength", plen}, {"target", 34962}},
-        {{"buffer", 0}, {"byteOffset", plen}, {"byteLength", bin.size() - plen}, {"target", 34963}}}},
-      {"buffers", {{{"byteLength", (bin.size() + 3) & ~std::size_t(3)}}}}};
+  nlohmann::json j = {{"asset", {{"version", "2.0"}}},
+                      {"scene", 0},
+                      {"scenes", {{{"nodes", {0}}}}},
+                      {"nodes", {{{"mesh", 0}}}},
+                      {"meshes", {{{"primitives", {{{"attributes", {{"POSITION", 0}}}, {"indices", 1}}}}}}},
+                      {"accessors",
+                       {{{"bufferView", 0},
+                         {"componentType", 5126},
+                         {"count", positions.size() / 3},
+                         {"type", "VEC3"},
+                         {"min", lo},
+                         {"max", hi}},
+                        {{"bufferView", 1}, {"componentType", 5123}, {"count", tris.size()}, {"type", "SCALAR"}}}},
+                      {"bufferViews",
+                       {{{"buffer", 0}, {"byteLength", plen}, {"target", 34962}},
+                        {{"buffer", 0}, {"byteOffset", plen}, {"byteLength", bin.size() - plen}, {"target", 34963}}}},
+                      {"buffers", {{{"byteLength", (bin.size() + 3) & ~std::size_t(3)}}}}};
   return glb_of(j, bin);
 }
 
@@ -739,7 +765,8 @@ std::size_t stored_triangles(const wm::Output& out, const std::string& name) {
   const wm::io::gltf::Asset a = wm::io::gltf::load_asset(out.bytes, name, ctx);
   std::size_t n = 0;
   for (const auto& mesh : a.json["meshes"])
-    for (const auto& prim : mesh["primitives"]) n += a.json["accessors"][prim["indices"].get<std::size_t>()]["count"].get<std::size_t>() / 3;
+    for (const auto& prim : mesh["primitives"])
+      n += a.json["accessors"][prim["indices"].get<std::size_t>()]["count"].get<std::size_t>() / 3;
   return n;
 }
 
@@ -794,8 +821,8 @@ std::map<std::string, int> draco_bits(const wm::io::gltf::Asset& a) {
       const auto& ext = prim["extensions"]["KHR_draco_mesh_compression"];
       const auto& bv = a.json["bufferViews"][ext["bufferView"].get<std::size_t>()];
       const auto& buf = a.buffers[bv["buffer"].get<std::size_t>()].bytes;
-      const wm::io::gltf::DracoData dd = wm::io::gltf::decode_draco(
-          buf.data() + bv.value("byteOffset", std::size_t(0)), bv["byteLength"].get<std::size_t>(), -1, "x", "x");
+      const wm::io::gltf::DracoData dd = wm::io::gltf::decode_draco(buf.data() + bv.value("byteOffset", std::size_t(0)),
+                                                                    bv["byteLength"].get<std::size_t>(), -1, "x", "x");
       for (auto it = ext["attributes"].begin(); it != ext["attributes"].end(); ++it)
         for (const auto& at : dd.attributes)
           if (at.unique_id == it.value().get<std::uint32_t>())
@@ -821,7 +848,8 @@ bool same_draco_bits(const std::map<std::string, int>& in, const std::map<std::s
   return true;
 }
 
-std::array<std::vector<double>, 3> sorted_corners(const std::vector<double>& positions, const std::vector<std::uint32_t>& faces) {
+std::array<std::vector<double>, 3> sorted_corners(const std::vector<double>& positions,
+                                                  const std::vector<std::uint32_t>& faces) {
   std::array<std::vector<double>, 3> axes;
   for (std::uint32_t v : faces)
     for (std::size_t k = 0; k < 3; ++k) axes[k].push_back(positions[3 * std::size_t(v) + k]);
@@ -838,7 +866,8 @@ std::size_t document_bytes(const std::string& path) {
 
 }  // namespace
 
-TEST_CASE("rewrite of a Draco asset: compressed again with the input's quantization bits, validator clean, the same mesh within the quantization step") {
+TEST_CASE(
+    "rewrite of a Draco asset: compressed again with the input's quantization bits, validator clean, the same mesh within the quantization step") {
   const std::string tmp = wmtest::temp_dir();
   std::vector<std::string> inputs, outputs;
   for (const std::string& rel : gltf_assets()) {
@@ -882,15 +911,18 @@ TEST_CASE("rewrite of a Draco asset: compressed again with the input's quantizat
   }
 }
 
-TEST_CASE("a Draco asset prepared (two midpoint levels), marked and detected; it stays Draco-compressed") {
+TEST_CASE("a Draco asset prepared (two midpoint levels), marked and detected, and it stays Draco-compressed") {
   // The Duck through gltf-transform draco (Edgebreaker, 14-bit positions).
   const std::string tmp = wmtest::temp_dir();
   const std::string gt = wmtest::source_dir() + "/node_modules/.bin/gltf-transform";
   REQUIRE(wmtest::file_exists(gt));
   const std::string in = tmp + "/duck_draco.glb", prepared = tmp + "/prepared.glb", marked = tmp + "/marked.glb";
   REQUIRE(wmtest::run(wmtest::node_binary() + " '" + gt + "' draco '" +
-                      data_path("gltf-draco-testdata/Duck/glTF-Binary/Duck.glb") + "' '" + in + "'").status == 0);
-  REQUIRE(wmtest::run(wmtest::tool("wm-attack") + " -q '" + in + "' -o '" + prepared + "' subdivide --levels 2").status == 0);
+                      data_path("gltf-draco-testdata/Duck/glTF-Binary/Duck.glb") + "' '" + in + "'")
+              .status == 0);
+  REQUIRE(
+      wmtest::run(wmtest::tool("wm-attack") + " -q '" + in + "' -o '" + prepared + "' subdivide --levels 2").status ==
+      0);
   REQUIRE(wmtest::run(wmtest::tool("wm-embed") + " -q --key k1 '" + prepared + "' -o '" + marked + "'").status == 0);
   for (const std::string& f : {prepared, marked}) {
     const wm::io::gltf::Asset a = asset_of(wm::read_document_file(f));

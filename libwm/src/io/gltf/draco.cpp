@@ -92,10 +92,12 @@ struct StreamReader {
   }
 };
 
-void check_declared_counts(const std::uint8_t* data, std::size_t size, const std::string& file, const std::string& place) {
+void check_declared_counts(const std::uint8_t* data, std::size_t size, const std::string& file,
+                           const std::string& place) {
   if (data[5] != 2 || data[6] != 2)
-    throw InputError(file, place, "Draco bitstream version " + std::to_string(data[5]) + "." + std::to_string(data[6]) +
-                                      " is not 2.2, the version KHR_draco_mesh_compression specifies");
+    throw InputError(file, place,
+                     "Draco bitstream version " + std::to_string(data[5]) + "." + std::to_string(data[6]) +
+                         " is not 2.2, the version KHR_draco_mesh_compression specifies");
   StreamReader r{data, size, 11};
   const bool has_metadata = (data[9] | data[10] << 8) & 0x8000;
   bool ok = true;
@@ -109,14 +111,14 @@ void check_declared_counts(const std::uint8_t* data, std::size_t size, const std
   if (ok && data[8] == draco::MESH_EDGEBREAKER_ENCODING)
     ok = r.byte(traversal) && r.varint(vertices) && r.varint(faces) && r.byte(attribute_data) && r.varint(symbols) &&
          r.varint(splits) && (vertices += splits, true);
-  else if (ok)
-    ok = r.varint(faces) && r.varint(vertices);
+  else if (ok) ok = r.varint(faces) && r.varint(vertices);
   if (!ok) throw InputError(file, place, "corrupt Draco data: truncated header");
   const std::uint64_t limit = kMaxPerByte * size + kMaxSlack;
   if (faces > limit || vertices > 3 * limit)
-    throw InputError(file, place, "corrupt Draco data: " + std::to_string(faces) + " faces and " +
-                                      std::to_string(vertices) + " vertices declared in " + std::to_string(size) +
-                                      " bytes (more than " + std::to_string(kMaxPerByte) + " faces per byte)");
+    throw InputError(file, place,
+                     "corrupt Draco data: " + std::to_string(faces) + " faces and " + std::to_string(vertices) +
+                         " vertices declared in " + std::to_string(size) + " bytes (more than " +
+                         std::to_string(kMaxPerByte) + " faces per byte)");
 }
 
 std::unique_ptr<draco::Mesh> decode_mesh(const std::uint8_t* data, std::size_t size, bool skip_transforms,
@@ -129,9 +131,9 @@ std::unique_ptr<draco::Mesh> decode_mesh(const std::uint8_t* data, std::size_t s
   buffer.Init(reinterpret_cast<const char*>(data), size);
   draco::Decoder decoder;
   if (skip_transforms)
-    for (auto t : {draco::GeometryAttribute::POSITION, draco::GeometryAttribute::NORMAL,
-                   draco::GeometryAttribute::COLOR, draco::GeometryAttribute::TEX_COORD,
-                   draco::GeometryAttribute::GENERIC})
+    for (auto t :
+         {draco::GeometryAttribute::POSITION, draco::GeometryAttribute::NORMAL, draco::GeometryAttribute::COLOR,
+          draco::GeometryAttribute::TEX_COORD, draco::GeometryAttribute::GENERIC})
       decoder.SetSkipAttributeTransform(t);
   std::unique_ptr<draco::Mesh> mesh;
   try {
@@ -149,14 +151,42 @@ std::unique_ptr<draco::Mesh> decode_mesh(const std::uint8_t* data, std::size_t s
 
 double load_value(const std::uint8_t* p, draco::DataType t) {
   switch (t) {
-    case draco::DT_INT8: { std::int8_t v; std::memcpy(&v, p, 1); return v; }
+    case draco::DT_INT8: {
+      std::int8_t v;
+      std::memcpy(&v, p, 1);
+      return v;
+    }
     case draco::DT_UINT8: return p[0];
-    case draco::DT_INT16: { std::int16_t v; std::memcpy(&v, p, 2); return v; }
-    case draco::DT_UINT16: { std::uint16_t v; std::memcpy(&v, p, 2); return v; }
-    case draco::DT_INT32: { std::int32_t v; std::memcpy(&v, p, 4); return v; }
-    case draco::DT_UINT32: { std::uint32_t v; std::memcpy(&v, p, 4); return v; }
-    case draco::DT_FLOAT32: { float v; std::memcpy(&v, p, 4); return v; }
-    case draco::DT_FLOAT64: { double v; std::memcpy(&v, p, 8); return v; }
+    case draco::DT_INT16: {
+      std::int16_t v;
+      std::memcpy(&v, p, 2);
+      return v;
+    }
+    case draco::DT_UINT16: {
+      std::uint16_t v;
+      std::memcpy(&v, p, 2);
+      return v;
+    }
+    case draco::DT_INT32: {
+      std::int32_t v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }
+    case draco::DT_UINT32: {
+      std::uint32_t v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }
+    case draco::DT_FLOAT32: {
+      float v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }
+    case draco::DT_FLOAT64: {
+      double v;
+      std::memcpy(&v, p, 8);
+      return v;
+    }
     case draco::DT_BOOL: return p[0] != 0;
     default: return 0.0;
   }
@@ -165,13 +195,41 @@ double load_value(const std::uint8_t* p, draco::DataType t) {
 // Stores `v` (already rounded for an integer type and checked against its range by the caller).
 void store_value(std::uint8_t* p, draco::DataType t, double v) {
   switch (t) {
-    case draco::DT_INT8: { auto x = static_cast<std::int8_t>(v); std::memcpy(p, &x, 1); break; }
-    case draco::DT_UINT8: { auto x = static_cast<std::uint8_t>(v); std::memcpy(p, &x, 1); break; }
-    case draco::DT_INT16: { auto x = static_cast<std::int16_t>(v); std::memcpy(p, &x, 2); break; }
-    case draco::DT_UINT16: { auto x = static_cast<std::uint16_t>(v); std::memcpy(p, &x, 2); break; }
-    case draco::DT_INT32: { auto x = static_cast<std::int32_t>(v); std::memcpy(p, &x, 4); break; }
-    case draco::DT_UINT32: { auto x = static_cast<std::uint32_t>(v); std::memcpy(p, &x, 4); break; }
-    case draco::DT_FLOAT32: { auto x = static_cast<float>(v); std::memcpy(p, &x, 4); break; }
+    case draco::DT_INT8: {
+      auto x = static_cast<std::int8_t>(v);
+      std::memcpy(p, &x, 1);
+      break;
+    }
+    case draco::DT_UINT8: {
+      auto x = static_cast<std::uint8_t>(v);
+      std::memcpy(p, &x, 1);
+      break;
+    }
+    case draco::DT_INT16: {
+      auto x = static_cast<std::int16_t>(v);
+      std::memcpy(p, &x, 2);
+      break;
+    }
+    case draco::DT_UINT16: {
+      auto x = static_cast<std::uint16_t>(v);
+      std::memcpy(p, &x, 2);
+      break;
+    }
+    case draco::DT_INT32: {
+      auto x = static_cast<std::int32_t>(v);
+      std::memcpy(p, &x, 4);
+      break;
+    }
+    case draco::DT_UINT32: {
+      auto x = static_cast<std::uint32_t>(v);
+      std::memcpy(p, &x, 4);
+      break;
+    }
+    case draco::DT_FLOAT32: {
+      auto x = static_cast<float>(v);
+      std::memcpy(p, &x, 4);
+      break;
+    }
     case draco::DT_FLOAT64: std::memcpy(p, &v, 8); break;
     default: break;
   }
@@ -271,10 +329,11 @@ void check_encoder_work(const draco::Mesh& mesh, const std::vector<Quantization>
   for (int i = 0; i < mesh.num_attributes(); ++i) {
     const int bits = symbol_bits(mesh, i, q[std::size_t(i)]);
     if (bits > kMaxSymbolBits)
-      throw OutputError(file, place, "Draco attribute " + std::to_string(mesh.attribute(i)->unique_id()) + " takes " +
-                                         std::to_string(bits) + "-bit symbols: re-encoding it needs tables of 2^" +
-                                         std::to_string(bits) + " entries in Draco's encoder; at most " +
-                                         std::to_string(kMaxSymbolBits) + " bits are supported");
+      throw OutputError(file, place,
+                        "Draco attribute " + std::to_string(mesh.attribute(i)->unique_id()) + " takes " +
+                            std::to_string(bits) + "-bit symbols: re-encoding it needs tables of 2^" +
+                            std::to_string(bits) + " entries in Draco's encoder; at most " +
+                            std::to_string(kMaxSymbolBits) + " bits are supported");
   }
 }
 
@@ -294,9 +353,10 @@ void check_positions_kept(const std::vector<double>& values, const std::vector<d
                           const std::string& file, const std::string& place) {
   const std::size_t wanted = distinct_triples(values), got = distinct_triples(decoded);
   if (got != wanted)
-    throw OutputError(file, place, std::to_string(wanted - got) + " of the " + std::to_string(wanted) +
-                                       " distinct new positions fall on a point of the " + std::to_string(bits) +
-                                       "-bit Draco grid that another one takes: the mesh would change");
+    throw OutputError(file, place,
+                      std::to_string(wanted - got) + " of the " + std::to_string(wanted) +
+                          " distinct new positions fall on a point of the " + std::to_string(bits) +
+                          "-bit Draco grid that another one takes: the mesh would change");
 }
 
 }  // namespace
@@ -330,8 +390,9 @@ DracoData decode_draco(const std::uint8_t* data, std::size_t size, int values_of
     da.quantization_range = q[std::size_t(i)].range;
     da.quantization_origin.assign(q[std::size_t(i)].origin.begin(), q[std::size_t(i)].origin.end());
     if (draco::DataTypeLength(a->data_type()) == 0 || a->num_components() == 0)
-      throw InputError(file, place, "corrupt Draco data: attribute " + std::to_string(da.unique_id) +
-                                        " has an unsupported data type");
+      throw InputError(
+          file, place,
+          "corrupt Draco data: attribute " + std::to_string(da.unique_id) + " has an unsupported data type");
     if (values_of < 0 || std::uint32_t(values_of) == da.unique_id) da.values = attribute_values(*mesh, *a);
     d.attributes.push_back(std::move(da));
   }
@@ -343,7 +404,7 @@ std::vector<std::uint8_t> encode_draco(const std::uint8_t* data, std::size_t siz
                                        const std::string& file, const std::string& place) {
   std::unique_ptr<draco::Mesh> mesh = decode_mesh(data, size, false, file, place);
   std::unique_ptr<draco::Mesh> raw = decode_mesh(data, size, true, file, place);
-  const std::vector<Quantization> q = quantization_of(*raw);
+  std::vector<Quantization> q = quantization_of(*raw);
   const int pos_index = mesh->GetAttributeIdByUniqueId(position_id);
   if (pos_index < 0) throw OutputError(file, place, "internal: Draco position attribute vanished");
   draco::PointAttribute* pos = mesh->attribute(pos_index);
@@ -404,21 +465,41 @@ std::vector<std::uint8_t> encode_draco(const std::uint8_t* data, std::size_t siz
                                      reinterpret_cast<const std::uint8_t*>(out.data()) + out.size());
   };
 
-  check_encoder_work(*mesh, q, file, place);
-  std::vector<std::uint8_t> bytes = encode(method, submethod);
-  for (int attempt = 0; attempt < 2; ++attempt) {
-    std::unique_ptr<draco::Mesh> check = decode_mesh(bytes.data(), bytes.size(), false, file, place);
-    if (check->num_points() == mesh->num_points() && check->num_faces() == mesh->num_faces()) {
-      const int id = check->GetAttributeIdByUniqueId(position_id);
-      if (id < 0) throw OutputError(file, place, "internal: Draco position attribute lost on encoding");
-      decoded = attribute_values(*check, *check->attribute(id));
-      check_positions_kept(values, decoded, pq.bits, file, place);
+  // One encoding, decoded again: the method of the input, or sequential encoding (which keeps the
+  // points as they are) when Edgebreaker changed the number of points or faces.
+  auto encode_checked = [&]() {
+    check_encoder_work(*mesh, q, file, place);
+    std::vector<std::uint8_t> bytes = encode(method, submethod);
+    for (int attempt = 0; attempt < 2; ++attempt) {
+      std::unique_ptr<draco::Mesh> check = decode_mesh(bytes.data(), bytes.size(), false, file, place);
+      if (check->num_points() == mesh->num_points() && check->num_faces() == mesh->num_faces()) {
+        const int id = check->GetAttributeIdByUniqueId(position_id);
+        if (id < 0) throw OutputError(file, place, "internal: Draco position attribute lost on encoding");
+        decoded = attribute_values(*check, *check->attribute(id));
+        return bytes;
+      }
+      bytes = encode(draco::MESH_SEQUENTIAL_ENCODING, -1);
+    }
+    throw OutputError(file, place, "Draco re-encoding changed the number of points or faces");
+  };
+
+  // New positions (a mark) can fall together on the input's grid, two distinct points on one
+  // grid point that the reader would weld: the position grid is then refined a bit at a time in
+  // the same box (at most kMaxPositionRefinements bits), and positions are stored unquantized
+  // after that.
+  constexpr int kMaxPositionRefinements = 3;
+  const std::size_t wanted = distinct_triples(values);
+  const int input_bits = q[std::size_t(pos_index)].bits;
+  for (int extra = 0;; ++extra) {
+    std::vector<std::uint8_t> bytes = encode_checked();
+    int& bits = q[std::size_t(pos_index)].bits;
+    if (bits <= 0 || distinct_triples(decoded) == wanted) {
+      check_positions_kept(values, decoded, bits, file, place);
       return bytes;
     }
-    // Sequential encoding keeps the points as they are; try it once.
-    bytes = encode(draco::MESH_SEQUENTIAL_ENCODING, -1);
+    const bool refine = extra < kMaxPositionRefinements && input_bits + extra + 1 <= kMaxSymbolBits;
+    bits = refine ? input_bits + extra + 1 : 0;
   }
-  throw OutputError(file, place, "Draco re-encoding changed the number of points or faces");
 }
 
 // ---- a new Draco mesh (a topology rewrite) ------------------------------------------------------

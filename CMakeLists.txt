@@ -12,7 +12,15 @@ option(WM_WERROR "Treat warnings as errors" OFF)
 set(WM_SANITIZE "" CACHE STRING "Sanitizers to build with: address, undefined, or address,undefined")
 option(WM_BUILD_TESTS "Build the doctest suite" ON)
 option(WM_BUILD_BENCH "Build the benchmark program" ON)
-option(WM_FORMAT_CHECK "A test checks that the sources are formatted as .clang-format says (scripts/check_format.sh)" OFF)
+# The format test needs clang-format-14 (scripts/setup.sh --tests installs it): on by default where it is.
+find_program(WM_CLANG_FORMAT clang-format-14)
+if(WM_CLANG_FORMAT)
+  set(WM_FORMAT_CHECK_DEFAULT ON)
+else()
+  set(WM_FORMAT_CHECK_DEFAULT OFF)
+endif()
+option(WM_FORMAT_CHECK "A test checks that the sources are formatted as .clang-format says (scripts/check_format.sh)"
+       ${WM_FORMAT_CHECK_DEFAULT})
 
 # Every dependency is a Debian package (see .ci/run for the list).
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -229,8 +237,7 @@ if(WM_BUILD_TESTS)
   add_test(NAME "structure: no function over 120 lines"
            COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/function_lengths.py --max 120
                    ${CMAKE_CURRENT_SOURCE_DIR}/libwm ${CMAKE_CURRENT_SOURCE_DIR}/tools ${CMAKE_CURRENT_SOURCE_DIR}/bench)
-  # Formatting against .clang-format (scripts/check_format.sh). Off until the tree has been
-  # formatted once (scripts/check_format.sh --fix); then WM_FORMAT_CHECK=ON makes it a test.
+  # Formatting against .clang-format (scripts/check_format.sh; --fix formats in place).
   if(WM_FORMAT_CHECK)
     add_test(NAME "structure: sources formatted as .clang-format says"
              COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_format.sh)

@@ -90,10 +90,10 @@ void bumps(wm::Mesh& m) {
 wm::Mesh icosahedron() {
   const double t = (1.0 + std::sqrt(5.0)) / 2.0;
   wm::Mesh m;
-  m.positions = {-1, t, 0, 1, t, 0, -1, -t, 0, 1, -t, 0, 0, -1, t, 0, 1, t,
-                 0, -1, -t, 0, 1, -t, t, 0, -1, t, 0, 1, -t, 0, -1, -t, 0, 1};
-  m.faces = {0, 11, 5, 0, 5,  1, 0, 1, 7, 0, 7,  10, 0, 10, 11, 1, 5, 9, 5, 11, 4,  11, 10, 2,  10, 7, 6, 7, 1, 8,
-             3, 9,  4, 3, 4,  2, 3, 2, 6, 3, 6,  8,  3, 8,  9,  4, 9, 5, 2, 4,  11, 6,  2,  10, 8,  6, 7, 9, 8, 1};
+  m.positions = {-1, t,  0,  1, t, 0,  -1, -t, 0,  1, -t, 0, 0,  -1, t,  0,  1, t,
+                 0,  -1, -t, 0, 1, -t, t,  0,  -1, t, 0,  1, -t, 0,  -1, -t, 0, 1};
+  m.faces = {0, 11, 5, 0, 5, 1, 0, 1, 7, 0, 7, 10, 0, 10, 11, 1, 5, 9, 5, 11, 4,  11, 10, 2,  10, 7, 6, 7, 1, 8,
+             3, 9,  4, 3, 4, 2, 3, 2, 6, 3, 6, 8,  3, 8,  9,  4, 9, 5, 2, 4,  11, 6,  2,  10, 8,  6, 7, 9, 8, 1};
   return m;
 }
 
@@ -115,7 +115,8 @@ void bench_io(const wm::Mesh& mesh, const std::string& dir) {
   for (wm::Format f : {wm::Format::ply, wm::Format::glb, wm::Format::obj, wm::Format::stl}) {
     wm::Output o = wm::write_mesh(mesh, f);
     std::string path = dir + "/mesh." + wm::format_name(f);
-    std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(o.bytes.data()), std::streamsize(o.bytes.size()));
+    std::ofstream(path, std::ios::binary)
+        .write(reinterpret_cast<const char*>(o.bytes.data()), std::streamsize(o.bytes.size()));
     std::vector<double> moved;
     double read_s = 1e300, write_s = 1e300;
     for (int rep = 0; rep < 3; ++rep) {
@@ -240,7 +241,8 @@ void bench_reference(const wm::Mesh& mesh) {
   wm::Verdict v;
   c0 = cpu();
   double t_det = best_of(2, [&] {
-    wm::StreamDetector det(ref->resampled_stream(r, "suspect"), ref->hierarchy(), o);  // REF's hierarchy, not recovered again
+    wm::StreamDetector det(ref->resampled_stream(r, "suspect"), ref->hierarchy(),
+                           o);  // REF's hierarchy, not recovered again
     v = det.detect("bench key");
   });
   const double c_det = (cpu() - c0) / 2;
@@ -290,7 +292,8 @@ void bench_bulk(const std::string& embed, const std::string& dir, bool quick) {
     wm::Output o = wm::write_mesh(m, wm::Format::glb);
     std::string path = dir + "/lib/asset" + std::to_string(i) + ".glb";
     if (i == 0 && std::system(("mkdir -p '" + dir + "/lib'").c_str()) != 0) std::fprintf(stderr, "mkdir failed\n");
-    std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(o.bytes.data()), std::streamsize(o.bytes.size()));
+    std::ofstream(path, std::ios::binary)
+        .write(reinterpret_cast<const char*>(o.bytes.data()), std::streamsize(o.bytes.size()));
     list += " '" + path + "'";
     faces += double(m.num_faces());
     bytes += double(o.bytes.size());
@@ -298,8 +301,8 @@ void bench_bulk(const std::string& embed, const std::string& dir, bool quick) {
   std::printf("bulk: %d GLBs, %.0f faces in all (%.1f MB), marked by %s --out-dir\n", files, faces, bytes / 1e6,
               embed.c_str());
   for (int threads : {1, 2}) {
-    std::string cmd = "'" + embed + "' -q --key 'bench key' --threads " + std::to_string(threads) + " --out-dir '" + dir +
-                      "/marked'" + list;
+    std::string cmd = "'" + embed + "' -q --key 'bench key' --threads " + std::to_string(threads) + " --out-dir '" +
+                      dir + "/marked'" + list;
     bool ok = true;
     double t = best_of(3, [&] { ok = ok && std::system(cmd.c_str()) == 0; });
     if (!ok) {
@@ -354,12 +357,13 @@ void bench_remesh(const std::string& input) {
   const double s = seconds_since(t0);
   rusage ru{};
   getrusage(RUSAGE_SELF, &ru);
-  std::printf("remesh   %s: %zu faces -> %zu faces (J = 5, base %zu): %.2f s, %.2f s per 100k input faces "
-              "(features %.2f, simplify %.2f, split %.2f, map %.2f, smooth %.2f, rewrite %.2f); peak RSS %.0f MB\n",
-              doc.name.c_str(), doc.mesh.num_faces(), r.mesh.num_faces(),
-              r.components.empty() ? std::size_t(0) : r.components[0].base_faces, s,
-              s * 1e5 / double(doc.mesh.num_faces()), r.times.features, r.times.simplify, r.times.split, r.times.map,
-              r.times.smooth, r.times.rewrite, double(ru.ru_maxrss) / 1024);
+  std::printf(
+      "remesh   %s: %zu faces -> %zu faces (J = 5, base %zu): %.2f s, %.2f s per 100k input faces "
+      "(features %.2f, simplify %.2f, split %.2f, map %.2f, smooth %.2f, rewrite %.2f); peak RSS %.0f MB\n",
+      doc.name.c_str(), doc.mesh.num_faces(), r.mesh.num_faces(),
+      r.components.empty() ? std::size_t(0) : r.components[0].base_faces, s, s * 1e5 / double(doc.mesh.num_faces()),
+      r.times.features, r.times.simplify, r.times.split, r.times.map, r.times.smooth, r.times.rewrite,
+      double(ru.ru_maxrss) / 1024);
 }
 
 int main(int argc, char** argv) {
@@ -377,7 +381,8 @@ int main(int argc, char** argv) {
       std::printf("wm-bench %s\n", WM_VERSION);
       return 0;
     } else if (a == "--help") {
-      std::printf("usage: wm-bench [--quick] [--threads N] [--version] [--remesh-input FILE] [io] [multires] [watermark] [attacks] [bulk] [remesh] [reference]\n");
+      std::printf(
+          "usage: wm-bench [--quick] [--threads N] [--version] [--remesh-input FILE] [io] [multires] [watermark] [attacks] [bulk] [remesh] [reference]\n");
       return 0;
     } else sections.push_back(a);
   }

@@ -61,11 +61,10 @@ inline std::vector<std::uint8_t> glb_around(const std::uint8_t* draco, std::size
   const std::string len = std::to_string(n);
   const std::string json =
       R"({"asset":{"version":"2.0"},"extensionsUsed":["KHR_draco_mesh_compression"],)"
-      R"("extensionsRequired":["KHR_draco_mesh_compression"],"buffers":[{"byteLength":)" + len +
-      R"(}],"bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":)" + len +
+      R"("extensionsRequired":["KHR_draco_mesh_compression"],"buffers":[{"byteLength":)" +
+      len + R"(}],"bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":)" + len +
       R"(}],"accessors":[{"componentType":5126,"count":)" + std::to_string(vertices) +
-      R"(,"type":"VEC3","min":[-1,-1,-1],"max":[1,1,1]},{"componentType":5125,"count":)" +
-      std::to_string(indices) +
+      R"(,"type":"VEC3","min":[-1,-1,-1],"max":[1,1,1]},{"componentType":5125,"count":)" + std::to_string(indices) +
       R"(,"type":"SCALAR"}],"meshes":[{"primitives":[{"attributes":{"POSITION":0},"indices":1,"mode":4,)"
       R"("extensions":{"KHR_draco_mesh_compression":{"bufferView":0,"attributes":{"POSITION":0}}}}]}],)"
       R"("nodes":[{"mesh":0}],"scenes":[{"nodes":[0]}],"scene":0})";
@@ -112,8 +111,7 @@ inline MeshoptLayout meshopt_layout(std::uint8_t flags) {
 // bytes) and its `indices` indices (the bytes after them) in EXT_meshopt_compression bufferViews
 // of a fallback buffer, with the layout `flags` (meshopt_layout).
 inline std::vector<std::uint8_t> glb_around_meshopt(const std::uint8_t* data, std::size_t n, std::uint8_t flags,
-                                                    std::uint32_t vertices, std::uint32_t indices,
-                                                    std::size_t vbytes) {
+                                                    std::uint32_t vertices, std::uint32_t indices, std::size_t vbytes) {
   const MeshoptLayout l = meshopt_layout(flags);
   const std::uint64_t vsize = std::uint64_t(vertices) * l.position_stride;
   const std::uint64_t isize = std::uint64_t(indices) * l.index_stride;
@@ -121,11 +119,14 @@ inline std::vector<std::uint8_t> glb_around_meshopt(const std::uint8_t* data, st
   const std::string s = std::to_string(l.position_stride), is = std::to_string(l.index_stride);
   const std::string quantized = l.position_type == 5126 ? "" : R"("KHR_mesh_quantization",)";
   const std::string json =
-      R"({"asset":{"version":"2.0"},"extensionsUsed":[)" + quantized + R"("EXT_meshopt_compression"],)"
-      R"("extensionsRequired":[)" + quantized + R"("EXT_meshopt_compression"],"buffers":[{"byteLength":)" +
-      std::to_string(n) + R"(},{"byteLength":)" + std::to_string(ioffset + isize) +
+      R"({"asset":{"version":"2.0"},"extensionsUsed":[)" + quantized +
+      R"("EXT_meshopt_compression"],)"
+      R"("extensionsRequired":[)" +
+      quantized + R"("EXT_meshopt_compression"],"buffers":[{"byteLength":)" + std::to_string(n) +
+      R"(},{"byteLength":)" + std::to_string(ioffset + isize) +
       R"(,"extensions":{"EXT_meshopt_compression":{"fallback":true}}}],"bufferViews":[{"buffer":1,"byteOffset":0,)"
-      R"("byteLength":)" + std::to_string(vsize) + R"(,"byteStride":)" + s +
+      R"("byteLength":)" +
+      std::to_string(vsize) + R"(,"byteStride":)" + s +
       R"(,"extensions":{"EXT_meshopt_compression":{"buffer":0,"byteOffset":0,"byteLength":)" + std::to_string(vbytes) +
       R"(,"byteStride":)" + s + R"(,"mode":"ATTRIBUTES","filter":")" + l.filter + R"(","count":)" +
       std::to_string(vertices) + R"(}}},{"buffer":1,"byteOffset":)" + std::to_string(ioffset) + R"(,"byteLength":)" +
@@ -204,7 +205,7 @@ inline void chain_target(wm::Format format, const std::uint8_t* data, std::size_
 // false if there is no such target.
 inline bool run_target(const std::string& name, const std::uint8_t* data, std::size_t size) {
   const char* readers[] = {"obj", "ply", "off", "stl", "gltf", "glb"};
-  const wm::Format formats[] = {wm::Format::obj, wm::Format::ply, wm::Format::off,
+  const wm::Format formats[] = {wm::Format::obj, wm::Format::ply,  wm::Format::off,
                                 wm::Format::stl, wm::Format::gltf, wm::Format::glb};
   for (int i = 0; i < 6; ++i)
     if (name == readers[i]) {

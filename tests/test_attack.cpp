@@ -254,7 +254,7 @@ TEST_CASE("attack: the boundary policy averages a boundary vertex over itself an
 }
 
 TEST_CASE("attack: smoothing is bit-identical for any thread count and leaves isolated vertices") {
-  wm::Mesh m = noisy_torus(80, 4);  // 6400 vertices: several parallel blocks
+  wm::Mesh m = noisy_torus(80, 4);                   // 6400 vertices: several parallel blocks
   m.positions.insert(m.positions.end(), {5, 6, 7});  // an unreferenced vertex
   wm::Mesh a = m, b = m;
   {
@@ -390,7 +390,7 @@ TEST_CASE("attack: quantize leaves at most 2^R values per axis, within half a st
       CAPTURE(bits);
       CHECK(values.size() <= (std::size_t(1) << bits));
       CHECK(worst <= 0.5 * step * (1 + 1e-9));
-      CHECK(*values.begin() == lo);  // the box's minimum is a grid value
+      CHECK(*values.begin() == lo);                                     // the box's minimum is a grid value
       if (bits <= 3) CHECK(values.size() == (std::size_t(1) << bits));  // and every level is used
     }
   }
@@ -456,8 +456,8 @@ TEST_CASE("attack: similarity keeps distance ratios, is a proper rotation, and r
     const auto& qq = t.rotation;
     CHECK(qq[0] * qq[0] + qq[1] * qq[1] + qq[2] * qq[2] + qq[3] * qq[3] == doctest::Approx(1.0).epsilon(1e-14));
     const auto& M = t.transform.matrix;
-    const double det = M[0] * (M[4] * M[8] - M[5] * M[7]) - M[1] * (M[3] * M[8] - M[5] * M[6]) +
-                       M[2] * (M[3] * M[7] - M[4] * M[6]);
+    const double det =
+        M[0] * (M[4] * M[8] - M[5] * M[7]) - M[1] * (M[3] * M[8] - M[5] * M[6]) + M[2] * (M[3] * M[7] - M[4] * M[6]);
     CHECK(det == doctest::Approx(t.scale * t.scale * t.scale).epsilon(1e-12));  // no reflection
     for (int k = 0; k < 3; ++k) CHECK(std::fabs(t.transform.offset[k]) <= diag);
     wmtest::Rng rng(seed);
@@ -539,12 +539,12 @@ TEST_CASE("wm-attack: help lists every attack, usage errors exit 2") {
     CHECK(h.out.find(std::string("  ") + a + " ") != std::string::npos);
   CHECK(h.out.find("planned") == std::string::npos);
   // The topology attacks' required options (their behaviour: tests/test_rewrite.cpp).
-  CHECK(run(tool("wm-attack") + " crop " + q(sample()) + " -o /dev/null").status == 2);      // --fraction missing
+  CHECK(run(tool("wm-attack") + " crop " + q(sample()) + " -o /dev/null").status == 2);  // --fraction missing
   CHECK(run(tool("wm-attack") + " crop --fraction 0.1 --axis w " + q(sample()) + " -o /dev/null").status == 2);
   CHECK(run(tool("wm-attack") + " simplify " + q(sample()) + " -o /dev/null").status == 2);  // --ratio missing
   CHECK(run(tool("wm-attack") + " subdivide --levels 9 " + q(sample()) + " -o /dev/null").status == 2);
-  CHECK(run(tool("wm-attack") + " " + q(sample())).status == 2);                               // no attack
-  CHECK(run(tool("wm-attack") + " noise " + q(sample())).status == 2);                         // --amplitude missing
+  CHECK(run(tool("wm-attack") + " " + q(sample())).status == 2);        // no attack
+  CHECK(run(tool("wm-attack") + " noise " + q(sample())).status == 2);  // --amplitude missing
   CHECK(run(tool("wm-attack") + " noise --amplitude -1 " + q(sample())).status == 2);
   CHECK(run(tool("wm-attack") + " quantize --bits 40 " + q(sample())).status == 2);
   CHECK(run(tool("wm-attack") + " translate --by 1,2 " + q(sample())).status == 2);
@@ -584,11 +584,12 @@ TEST_CASE("wm-attack: input and output errors exit 3 and 4") {
 
 TEST_CASE("wm-attack: a pipe of three attacks equals one chain, byte for byte, other data is kept") {
   std::string dir = wmtest::temp_dir();
-  auto p = run("cat " + q(sample()) + " | " + tool("wm-attack") + " taubin --iterations 5 | " + tool("wm-attack") +
-               " noise --amplitude 0.1 --seed 3 | " + tool("wm-attack") + " rotate --x 22 --y 11 > " +
-               q(dir + "/pipe.obj"));
+  auto p =
+      run("cat " + q(sample()) + " | " + tool("wm-attack") + " taubin --iterations 5 | " + tool("wm-attack") +
+          " noise --amplitude 0.1 --seed 3 | " + tool("wm-attack") + " rotate --x 22 --y 11 > " + q(dir + "/pipe.obj"));
   REQUIRE(p.status == 0);
-  auto c = run(tool("wm-attack") + " chain \"taubin --iterations 5\" \"noise --amplitude 0.1 --seed 3\" \"rotate --x 22 --y 11\" " +
+  auto c = run(tool("wm-attack") +
+               " chain \"taubin --iterations 5\" \"noise --amplitude 0.1 --seed 3\" \"rotate --x 22 --y 11\" " +
                q(sample()) + " -o " + q(dir + "/chain.obj"));
   REQUIRE(c.status == 0);
   auto a = wmtest::read_bytes(dir + "/pipe.obj"), b = wmtest::read_bytes(dir + "/chain.obj");

@@ -91,7 +91,9 @@ const char* kKey = "bulk test key";
 TEST_CASE("real-world tools: a marked GLB survives gltf-transform and gltfpack with default settings") {
   const std::string dir = wmtest::temp_dir();
   write_blob(dir + "/blob.glb", wm::Format::glb);
-  REQUIRE(run(tool("wm-embed") + " -q --key " + q(kKey) + " " + q(dir + "/blob.glb") + " -o " + q(dir + "/m.glb")).status == 0);
+  REQUIRE(
+      run(tool("wm-embed") + " -q --key " + q(kKey) + " " + q(dir + "/blob.glb") + " -o " + q(dir + "/m.glb")).status ==
+      0);
   require_valid({dir + "/m.glb"});
   // Negative control: the unmarked file, and the marked one with another key.
   CHECK(detect(dir + "/blob.glb", kKey).status == 1);
@@ -135,10 +137,13 @@ TEST_CASE("real-world tools: a marked GLB survives gltf-transform and gltfpack w
   }
 }
 
-TEST_CASE("real-world tools: coarse position quantization destroys the mark, reported as absent or unreadable (never a crash)") {
+TEST_CASE(
+    "real-world tools: coarse position quantization destroys the mark, reported as absent or unreadable (never a crash)") {
   const std::string dir = wmtest::temp_dir();
   write_blob(dir + "/blob.glb", wm::Format::glb);
-  REQUIRE(run(tool("wm-embed") + " -q --key " + q(kKey) + " " + q(dir + "/blob.glb") + " -o " + q(dir + "/m.glb")).status == 0);
+  REQUIRE(
+      run(tool("wm-embed") + " -q --key " + q(kKey) + " " + q(dir + "/blob.glb") + " -o " + q(dir + "/m.glb")).status ==
+      0);
   const std::string gt = npm_tool("gltf-transform"), gp = npm_tool("gltfpack");
   const std::string in = q(dir + "/m.glb");
   struct Case {
@@ -183,7 +188,8 @@ TEST_CASE("wm-embed --out-dir: names and formats kept, a broken file reported, t
   const std::string files = q(dir + "/in/a.glb") + " " + q(dir + "/in/broken.glb") + " " + q(dir + "/in/sub/b.gltf") +
                             " " + q(dir + "/in/c.obj");
   // The output folder does not exist yet: it is created.
-  auto r = run(tool("wm-embed") + " --json --key-file " + q(dir + "/key.txt") + " --out-dir " + q(dir + "/marked/") + " " + files);
+  auto r = run(tool("wm-embed") + " --json --key-file " + q(dir + "/key.txt") + " --out-dir " + q(dir + "/marked/") +
+               " " + files);
   INFO(r.err);
   CHECK(r.status == 3);
   // One error line for the broken file, naming it; no progress bar (stderr is not a terminal).
@@ -274,7 +280,8 @@ TEST_CASE("wm-embed --out-dir: names and formats kept, a broken file reported, t
       m.positions.push_back(ico.positions[v] * 0.05 + (v % 3 == 0 ? 10.0 : 0.0));
     for (std::uint32_t f : ico.faces) m.faces.push_back(f + base);
     wmtest::write_bytes(dir + "/in/two.obj", wm::write_mesh(m, wm::Format::obj).bytes);
-    r = run(tool("wm-embed") + " -q --json --level 0 --key k --out-dir " + q(dir + "/two") + " " + q(dir + "/in/two.obj"));
+    r = run(tool("wm-embed") + " -q --json --level 0 --key k --out-dir " + q(dir + "/two") + " " +
+            q(dir + "/in/two.obj"));
     INFO(r.err);
     REQUIRE(r.status == 0);
     auto j = nlohmann::json::parse(r.out);
@@ -320,14 +327,16 @@ std::string bulk_make() {
   return "make --no-print-directory -f " + q(wmtest::source_dir() + "/Makefile.examples") + " WM_BIN=" + q(tool(""));
 }
 
-TEST_CASE("Makefile.examples mark: every file in OUT (marked, passed through or copied), verified, reported, incremental") {
+TEST_CASE(
+    "Makefile.examples mark: every file in OUT (marked, passed through or copied), verified, reported, incremental") {
   const std::string dir = wmtest::temp_dir();
   const std::string lib = dir + "/library", out = dir + "/marked";
   run("mkdir -p " + q(lib + "/cars/old ones") + " " + q(lib + "/props/Ünïcødé") + " " + q(lib + "/broken"));
   write_blob(lib + "/cars/blob.glb", wm::Format::glb);
   write_blob(lib + "/cars/old ones/blob 2.glb", wm::Format::glb);
   write_blob(lib + "/props/Ünïcødé/blob3.gltf", wm::Format::gltf);
-  wmtest::write_text(lib + "/props/quad.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\n");  // not semi-regular
+  wmtest::write_text(lib + "/props/quad.obj",
+                     "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\n");  // not semi-regular
   wmtest::write_text(lib + "/broken/bad.glb", "not a glTF at all");
   wmtest::write_text(lib + "/props/readme.txt", "not a model");
   wmtest::write_text(dir + "/key.txt", "library key\n");
@@ -416,17 +425,20 @@ TEST_CASE("Makefile.examples PREPARE=2 on every shared glTF asset: each file in 
   const std::string lib = dir + "/library", out = dir + "/marked";
   run("mkdir -p " + q(lib));
   for (const char* d : {"gltf-draco-testdata", "gltf-transform-tests", "gltf-assimp-tests"}) {
-    auto c = run("cp -r " + q(wmtest::shared_data() + "/" + d) + " " + q(lib + "/" + d + " (ünï)") + " && chmod -R u+w " + q(lib));
+    auto c = run("cp -r " + q(wmtest::shared_data() + "/" + d) + " " + q(lib + "/" + d + " (ünï)") +
+                 " && chmod -R u+w " + q(lib));
     REQUIRE(c.status == 0);
   }
   wmtest::write_text(dir + "/key.txt", "prepared library key");
-  auto r = run(bulk_make() + " KEY_FILE=" + q(dir + "/key.txt") + " mark LIBRARY=" + q(lib) + " OUT=" + q(out) + " PREPARE=2 -j2");
+  auto r = run(bulk_make() + " KEY_FILE=" + q(dir + "/key.txt") + " mark LIBRARY=" + q(lib) + " OUT=" + q(out) +
+               " PREPARE=2 -j2");
   INFO(r.out << r.err);
   MESSAGE(r.out);
   auto report = read_report(out + "/wm-report.jsonl");
   std::size_t meshes = 0;
   std::vector<std::string> outputs;
-  for (const auto& f : split_lines(run("cd " + q(lib) + " && find . -type f \\( -name '*.glb' -o -name '*.gltf' \\) | sed 's|^\\./||'").out)) {
+  for (const auto& f : split_lines(
+           run("cd " + q(lib) + " && find . -type f \\( -name '*.glb' -o -name '*.gltf' \\) | sed 's|^\\./||'").out)) {
     INFO(f);
     ++meshes;
     REQUIRE(report.count(f) == 1);
@@ -446,7 +458,7 @@ TEST_CASE("Makefile.examples PREPARE=2 on every shared glTF asset: each file in 
   CHECK(meshes == report.size());
   CHECK(meshes >= 20);
   CHECK(outputs.size() >= 15);
-  CHECK(r.status == 0);  // nothing failed, the symmetric shapes included
+  CHECK(r.status == 0);                                             // nothing failed, the symmetric shapes included
   CHECK(run("find " + q(out) + " -name '.wm-bulk*'").out.empty());  // no prepared or temporary file kept
   // The outputs add no validator error: some inputs have their own (Fox.gltf: byteStride on
   // animation buffer views, 127 errors), which a marked copy may keep but not add to.
@@ -477,20 +489,23 @@ double render_rmse(const std::string& a, const std::string& b, const std::string
 // without its texture differs by far more, so the figure does see the texture.
 TEST_CASE("Makefile.examples PREPARE on a quantized asset: renders like the input (fixed camera, image RMSE)") {
   REQUIRE_MESSAGE(wmtest::have_shared_data(), "shared data missing: " << wmtest::shared_data());
-  REQUIRE_MESSAGE(run("command -v f3d && command -v xvfb-run").status == 0, "f3d/xvfb-run missing: run pipelines/setup.sh");
+  REQUIRE_MESSAGE(run("command -v f3d && command -v xvfb-run").status == 0,
+                  "f3d/xvfb-run missing: run pipelines/setup.sh");
   const std::string dir = wmtest::temp_dir();
   const std::string quantized = dir + "/duck-q.glb", prepared = dir + "/duck-q2.glb", marked = dir + "/duck-q2m.glb";
-  auto r = run(npm_tool("gltf-transform") + " quantize " + q(wmtest::shared_data() + "/gltf-draco-testdata/Duck/glTF-Binary/Duck.glb") + " " + q(quantized));
+  auto r = run(npm_tool("gltf-transform") + " quantize " +
+               q(wmtest::shared_data() + "/gltf-draco-testdata/Duck/glTF-Binary/Duck.glb") + " " + q(quantized));
   REQUIRE(r.status == 0);
   const auto bytes = wmtest::read_bytes(quantized);
   REQUIRE(std::string(bytes.begin(), bytes.end()).find("KHR_mesh_quantization") != std::string::npos);
-  REQUIRE(run(tool("wm-attack") + " -q subdivide --scheme midpoint --levels 2 " + q(quantized) + " -o " + q(prepared)).status == 0);
+  REQUIRE(run(tool("wm-attack") + " -q subdivide --scheme midpoint --levels 2 " + q(quantized) + " -o " + q(prepared))
+              .status == 0);
   REQUIRE(run(tool("wm-embed") + " -q --key " + q(kKey) + " " + q(prepared) + " -o " + q(marked)).status == 0);
   const double prep = render_rmse(quantized, prepared);
   const double mark = render_rmse(quantized, marked);
   const double untextured = render_rmse(quantized, quantized, "F3D_FLAGS_B=--geometry-only");
   MESSAGE("image RMSE (0-255) against the quantized input: prepared " << prep << ", prepared and marked " << mark
-                                                                     << ", the input without texture " << untextured);
+                                                                      << ", the input without texture " << untextured);
   CHECK(prep < 0.5);
   CHECK(mark < 2.0);
   CHECK(untextured > 10.0);
@@ -500,7 +515,9 @@ TEST_CASE("Makefile.examples PREPARE on a quantized asset: renders like the inpu
 TEST_CASE("real-world tools: a meshopt-compressed file (gltfpack -c) is read and the mark detected") {
   const std::string dir = wmtest::temp_dir();
   write_blob(dir + "/blob.glb", wm::Format::glb);
-  REQUIRE(run(tool("wm-embed") + " -q --key " + q(kKey) + " " + q(dir + "/blob.glb") + " -o " + q(dir + "/m.glb")).status == 0);
+  REQUIRE(
+      run(tool("wm-embed") + " -q --key " + q(kKey) + " " + q(dir + "/blob.glb") + " -o " + q(dir + "/m.glb")).status ==
+      0);
   REQUIRE(run(npm_tool("gltfpack") + " -i " + q(dir + "/m.glb") + " -o " + q(dir + "/c.glb") + " -c").status == 0);
   Detection d = detect(dir + "/c.glb", kKey);
   INFO(d.err);

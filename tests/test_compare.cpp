@@ -168,7 +168,7 @@ TEST_CASE("compare: the mean and RMS estimate the surface integrals") {
   CHECK(r.a_to_b.mean == doctest::Approx(0.05 / std::sqrt(1.01)).epsilon(2e-3));
   CHECK(r.a_to_b.rms == doctest::Approx(0.1 / std::sqrt(3 * 1.01)).epsilon(2e-3));
   CHECK(r.same_connectivity);
-  CHECK(r.max == doctest::Approx(0.1));  // vertex (1, y): displaced by 0.1 in z
+  CHECK(r.max == doctest::Approx(0.1));                   // vertex (1, y): displaced by 0.1 in z
   CHECK(r.mean == doctest::Approx(0.05).epsilon(1e-12));  // mean of 0.1·x over the 21 grid columns
 }
 
@@ -243,7 +243,8 @@ TEST_CASE("wm-compare: JSON fields, zero for identical files, null displacement 
   wm::Mesh m = wm::read_document_file(sample()).mesh;
   wm::Output sub = wm::write_mesh(wmtest::subdivide_midpoint_simple(m), wm::Format::ply);
   wmtest::write_bytes(dir + "/sub.ply", sub.bytes);
-  auto s = run("cat " + q(dir + "/sub.ply") + " | " + tool("wm-compare") + " --json --samples 5000 " + q(sample()) + " -");
+  auto s =
+      run("cat " + q(dir + "/sub.ply") + " | " + tool("wm-compare") + " --json --samples 5000 " + q(sample()) + " -");
   REQUIRE(s.status == 0);
   auto k = nlohmann::json::parse(s.out);
   CHECK(k["b"] == "<stdin>");
@@ -277,7 +278,7 @@ TEST_CASE("wm-compare: a translated copy made by wm-attack, and the heat map") {
 
 TEST_CASE("wm-compare: exit codes") {
   CHECK(run(tool("wm-compare") + " --help").status == 0);
-  CHECK(run(tool("wm-compare") + " " + q(sample())).status == 2);                                  // one mesh
+  CHECK(run(tool("wm-compare") + " " + q(sample())).status == 2);  // one mesh
   CHECK(run(tool("wm-compare") + " " + q(sample()) + " " + q(sample()) + " " + q(sample())).status == 2);
   CHECK(run(tool("wm-compare") + " --samples 0 " + q(sample()) + " " + q(sample())).status == 2);
   CHECK(run(tool("wm-compare") + " -o x.txt " + q(sample()) + " " + q(sample())).status == 2);

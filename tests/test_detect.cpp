@@ -323,7 +323,7 @@ TEST_CASE("the detector equals the direct formulas of eq. 11 and the exact varia
     CHECK(rp.threshold_mode == wm::ThresholdMode::paper);
     CHECK(rp.rho == r.rho);
     CHECK(rp.sigma == doctest::Approx(sigma_paper).epsilon(1e-13));
-    CHECK(rp.sigma <= r.sigma * (1 + 1e-15));  // Σ S_c² ≥ Σ f_i² for positive features
+    CHECK(rp.sigma <= r.sigma * (1 + 1e-15));     // Σ S_c² ≥ Σ f_i² for positive features
     if (nt == 36) CHECK(rp.sigma < r.sigma / 2);  // many shared cells on a coarse map
 
     // The features+cells constructor is the same detector.
@@ -343,17 +343,17 @@ TEST_CASE("calibration under H0: exact threshold hits P_f = 1e-2 over 2000 rando
   const wm::ScanResult se = wm::scan_random_keys(exact, 2024, keys);
   const wm::ScanResult sp = wm::scan_random_keys(paper, 2024, keys);
   const auto [lo, hi] = binomial_interval(keys, 1e-2, 0.99);
-  MESSAGE("n=" << exact.n() << " cells=" << exact.cells() << " sigma_exact/sigma_paper="
-               << exact.sigma() / paper.sigma());
-  MESSAGE("false alarms at P_f=1e-2 over " << keys << " keys: exact " << se.over_threshold << " (rate "
-                                           << se.rate << "), paper " << sp.over_threshold << " (rate " << sp.rate
+  MESSAGE("n=" << exact.n() << " cells=" << exact.cells()
+               << " sigma_exact/sigma_paper=" << exact.sigma() / paper.sigma());
+  MESSAGE("false alarms at P_f=1e-2 over " << keys << " keys: exact " << se.over_threshold << " (rate " << se.rate
+                                           << "), paper " << sp.over_threshold << " (rate " << sp.rate
                                            << "); binomial 99% interval [" << lo << ", " << hi << "]");
   CHECK(se.keys == keys);
   CHECK(se.z.size() == keys);
   CHECK(se.over_threshold >= lo);
   CHECK(se.over_threshold <= hi);
   CHECK(se.rate == doctest::Approx(double(se.over_threshold) / double(keys)));
-  CHECK(exact.cells() < exact.n() * 4 / 5);   // a band with many shared cells
+  CHECK(exact.cells() < exact.n() * 4 / 5);    // a band with many shared cells
   CHECK(paper.sigma() < exact.sigma() / 1.1);  // ... which the paper's eq. 19 ignores
   CHECK(sp.over_threshold > hi);               // and so over-alarms
 
@@ -430,7 +430,8 @@ TEST_CASE("residual feature: a function of the geometry under a similarity, ties
         const double u = -0.5 + (a + 0.5) / 24.0, v = -0.5 + (b + 0.5) / 24.0, w = face % 2 ? 0.5 : -0.5;
         const double q[3] = {face / 2 == 0 ? w : u, face / 2 == 1 ? w : (face / 2 == 0 ? u : v), face / 2 == 2 ? w : v};
         p.insert(p.end(), q, q + 3);
-        f.push_back(1e-3 * (1.0 + 0.3 * std::sin(5 * q[0] + 2 * q[1]) + 0.2 * std::cos(7 * q[2] - q[0]) + 0.1 * ((a * 7 + b * 3) % 5)));
+        f.push_back(1e-3 * (1.0 + 0.3 * std::sin(5 * q[0] + 2 * q[1]) + 0.2 * std::cos(7 * q[2] - q[0]) +
+                            0.1 * ((a * 7 + b * 3) % 5)));
       }
   const std::size_t n = f.size();
   wm::Band band;
@@ -453,7 +454,8 @@ TEST_CASE("residual feature: a function of the geometry under a similarity, ties
   const double shift[3] = {0.3, -1.1, 2.0};
   for (std::size_t i = 0; i < n; ++i)
     for (int r = 0; r < 3; ++r)
-      moved[3 * i + r] = 3.7 * (R[3 * r] * p[3 * i] + R[3 * r + 1] * p[3 * i + 1] + R[3 * r + 2] * p[3 * i + 2]) + shift[r];
+      moved[3 * i + r] =
+          3.7 * (R[3 * r] * p[3 * i] + R[3 * r + 1] * p[3 * i + 1] + R[3 * r + 2] * p[3 * i + 2]) + shift[r];
   for (std::size_t k : {std::size_t(1), std::size_t(4), std::size_t(8)}) {
     const std::vector<double> r0 = wm::residual_features(f, p, c, k);
     const std::vector<double> r1 = wm::residual_features(f, moved, c, k);
@@ -490,8 +492,8 @@ TEST_CASE("residual feature: calibrated like the modulus, and stronger on a smoo
   for (wm::Feature feature : {wm::Feature::modulus, wm::Feature::residual}) {
     const wm::Detector det(band, at_pf(1e-2, wm::ThresholdMode::exact, feature));
     const wm::ScanResult sc = wm::scan_random_keys(det, 2025, keys);
-    MESSAGE(std::string(wm::to_string(feature)) << ": false alarms at P_f=1e-2 over " << keys << " keys: " << sc.over_threshold
-                                   << " (99% interval [" << lo << ", " << hi << "])");
+    MESSAGE(std::string(wm::to_string(feature)) << ": false alarms at P_f=1e-2 over " << keys << " keys: "
+                                                << sc.over_threshold << " (99% interval [" << lo << ", " << hi << "])");
     CHECK(sc.over_threshold >= lo);
     CHECK(sc.over_threshold <= hi);
   }
@@ -526,8 +528,7 @@ TEST_CASE("Bonferroni: any-of-K detection at P_f/K keeps the global false-alarm 
     any += hit ? 1 : 0;
   }
   const auto [lo, hi] = binomial_interval(keys, global, 0.99);
-  MESSAGE("any-of-4 false alarms at global P_f=0.04: " << any << " of " << keys << " (99% upper bound " << hi
-                                                       << ")");
+  MESSAGE("any-of-4 false alarms at global P_f=0.04: " << any << " of " << keys << " (99% upper bound " << hi << ")");
   CHECK(any <= hi);
   CHECK(any >= 1);
 }

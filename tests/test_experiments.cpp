@@ -26,7 +26,8 @@ std::string run_experiment(const std::string& target) {
   const std::string dir = wmtest::temp_dir();
   const std::string embed = wmtest::tool("wm-embed");
   const std::string cmd = "make --no-print-directory -f " + q(wmtest::source_dir() + "/Makefile.examples") +
-                          " QUICK=1 WM_BIN=" + q(embed.substr(0, embed.rfind('/'))) + " RESULTS=" + q(dir) + " " + target;
+                          " QUICK=1 WM_BIN=" + q(embed.substr(0, embed.rfind('/'))) + " RESULTS=" + q(dir) + " " +
+                          target;
   auto r = wmtest::run(cmd);
   INFO(cmd);
   INFO(r.err);
@@ -108,7 +109,8 @@ TEST_CASE("experiments QUICK: table2, false alarms over random keys stay near th
   // blob and cube: levels 1-3 × two P_f × two features × two thresholds, and the combined test
   // of all levels × two P_f × two features.
   CHECK(rows.size() == 2 * (3 * 2 * 2 * 2 + 2 * 2));
-  CHECK(find(rows, {{"mesh", "blob"}, {"level", "all"}, {"pf", "0.001"}, {"feature", "residual"}}).at("threshold") == "exact");
+  CHECK(find(rows, {{"mesh", "blob"}, {"level", "all"}, {"pf", "0.001"}, {"feature", "residual"}}).at("threshold") ==
+        "exact");
   for (const auto& r : rows) {
     double pf = num(r, "pf"), keys = num(r, "keys"), rate = num(r, "rate");
     CHECK(keys == 500);
@@ -119,7 +121,10 @@ TEST_CASE("experiments QUICK: table2, false alarms over random keys stay near th
   // Without shared cells the two thresholds are the same number.
   for (const auto& r : rows)
     if (r.at("n") == r.at("cells") && r.at("threshold") == "exact" && r.at("level") != "all")
-      CHECK(find(rows, {{"mesh", r.at("mesh")}, {"level", r.at("level")}, {"pf", r.at("pf")}, {"threshold", "paper"},
+      CHECK(find(rows, {{"mesh", r.at("mesh")},
+                        {"level", r.at("level")},
+                        {"pf", r.at("pf")},
+                        {"threshold", "paper"},
                         {"feature", r.at("feature")}})
                 .at("over") == r.at("over"));
 }
@@ -188,9 +193,12 @@ TEST_CASE("experiments QUICK: fig13, a cut is read in absolute coordinates, not 
   auto rows = read_csv(dir + "/fig13.csv");
   check_verdicts(rows);
   for (const char* f : {"0", "0.2", "0.4"})
-    CHECK(find(rows, {{"mesh", "blob"}, {"level", "5"}, {"fraction", f}, {"mode", "no-normalize"}}).at("detected") == "true");
-  CHECK(find(rows, {{"mesh", "blob"}, {"level", "5"}, {"fraction", "0"}, {"mode", "normalize"}}).at("detected") == "true");
-  CHECK(find(rows, {{"mesh", "blob"}, {"level", "5"}, {"fraction", "0.2"}, {"mode", "normalize"}}).at("detected") == "false");
+    CHECK(find(rows, {{"mesh", "blob"}, {"level", "5"}, {"fraction", f}, {"mode", "no-normalize"}}).at("detected") ==
+          "true");
+  CHECK(find(rows, {{"mesh", "blob"}, {"level", "5"}, {"fraction", "0"}, {"mode", "normalize"}}).at("detected") ==
+        "true");
+  CHECK(find(rows, {{"mesh", "blob"}, {"level", "5"}, {"fraction", "0.2"}, {"mode", "normalize"}}).at("detected") ==
+        "false");
   // The cut removes vertices and, with them, coefficients.
   CHECK(num(find(rows, {{"mesh", "blob"}, {"level", "5"}, {"fraction", "0.4"}, {"mode", "no-normalize"}}), "n") <
         num(find(rows, {{"mesh", "blob"}, {"level", "5"}, {"fraction", "0"}, {"mode", "no-normalize"}}), "n"));
@@ -237,7 +245,8 @@ TEST_CASE("experiments QUICK: liris, the benchmark grid: invariances hold, simpl
     // the last bits of the normalized frame, and the residual feature takes every neighbour tied
     // at the k-th distance (the cube's regular grid), so z is the same on both meshes.
     for (const char* a : {"similarity", "reorder", "subdivide_midpoint"})
-      CHECK(num(find(rows, {{"mesh", mesh}, {"attack", a}}), "mean_z") == doctest::Approx(num(none, "mean_z")).epsilon(1e-6));
+      CHECK(num(find(rows, {{"mesh", mesh}, {"attack", a}}), "mean_z") ==
+            doctest::Approx(num(none, "mean_z")).epsilon(1e-6));
     CHECK(num(find(rows, {{"mesh", mesh}, {"attack", "unmarked"}}), "rate") == 0);
     auto simp = find(rows, {{"mesh", mesh}, {"attack", "simplify"}});
     CHECK(num(simp, "rate") == 0);

@@ -25,8 +25,8 @@ namespace {
 std::string q(const std::string& s) { return "'" + s + "'"; }
 
 struct Child {
-  int status = -1;       // exit status, or 128 + signal
-  double peak_mib = 0;   // ru_maxrss of the child
+  int status = -1;      // exit status, or 128 + signal
+  double peak_mib = 0;  // ru_maxrss of the child
   double seconds = 0;
 };
 
@@ -74,7 +74,9 @@ Child forked(F&& f) {
 }
 
 // The peak of a forked child that does nothing: what forked() measures beyond it is f's.
-double baseline_mib() { return forked([] {}).peak_mib; }
+double baseline_mib() {
+  return forked([] {}).peak_mib;
+}
 
 // A program run without a shell (its own peak, not a shell's), stdout and stderr to /dev/null.
 Child executed(const std::vector<std::string>& argv) {
@@ -115,7 +117,8 @@ constexpr bool kMemoryMeasured = true;
 
 // ---- fuzz regressions -------------------------------------------------------------------------
 
-TEST_CASE("fuzz regressions: every input of fuzz/regressions/TARGET/ passes its target's checks, in bounded time and memory") {
+TEST_CASE(
+    "fuzz regressions: every input of fuzz/regressions/TARGET/ passes its target's checks, in bounded time and memory") {
   namespace fs = std::filesystem;
   const double base = baseline_mib();
   std::size_t replayed = 0;
@@ -130,14 +133,15 @@ TEST_CASE("fuzz regressions: every input of fuzz/regressions/TARGET/ passes its 
         if (!wmfuzz::run_target(target, bytes.data(), bytes.size())) ::_exit(2);
       });
       CHECK(c.status == 0);
-      CHECK(c.seconds < 20);                // the fuzz runs' timeout is 25 s per input
+      CHECK(c.seconds < 20);  // the fuzz runs' timeout is 25 s per input
       if (kMemoryMeasured) CHECK(c.peak_mib - base < 256);
-      MESSAGE(target << "/" << file.path().filename().string() << ": " << c.seconds << " s, "
-                     << c.peak_mib - base << " MiB above the test process");
+      MESSAGE(target << "/" << file.path().filename().string() << ": " << c.seconds << " s, " << c.peak_mib - base
+                     << " MiB above the test process");
       ++replayed;
     }
   }
-  CHECK(replayed >= 12);  // obj (3), draco (2), gltf (1), glb (1), meshopt (2), chain_ply (1), ply (2), and what later runs add
+  CHECK(replayed >=
+        12);  // obj (3), draco (2), gltf (1), glb (1), meshopt (2), chain_ply (1), ply (2), and what later runs add
 }
 
 // ---- concurrent writers of one .gltf ----------------------------------------------------------
@@ -160,15 +164,18 @@ std::size_t staged_gltf(const std::string& dir) {
 // together, the 8 race for the folder at the same instant, and the result must be one writer's
 // .gltf with the same writer's .bin. Without the lock the writers publish while the test holds it
 // (and, racing, mix their files): the test fails on every round.
-TEST_CASE("8 concurrent writers of one .gltf: each waits for the folder's lock, released together, one consistent result") {
+TEST_CASE(
+    "8 concurrent writers of one .gltf: each waits for the folder's lock, released together, one consistent result") {
   const std::string dir = wmtest::temp_dir(), race = dir + "/race";
   const std::string attack = wmtest::tool("wm-attack");
-  REQUIRE(wmtest::run(attack + " reorder " + q(wmtest::source_dir() + "/data/cube_subd.obj") + " -o " + q(dir + "/in.glb")).status == 0);
+  REQUIRE(
+      wmtest::run(attack + " reorder " + q(wmtest::source_dir() + "/data/cube_subd.obj") + " -o " + q(dir + "/in.glb"))
+          .status == 0);
   REQUIRE(wmtest::run(attack + " reorder " + q(dir + "/in.glb") + " -o " + q(dir + "/in.gltf")).status == 0);
   REQUIRE(wmtest::file_exists(dir + "/in.bin"));
   auto writer = [&](int seed, const std::string& out) {
-    return attack + " noise --amplitude 0.1 --seed " + std::to_string(seed) + " " + q(dir + "/in.gltf") + " --out-dir " +
-           q(out) + " --threads 1";
+    return attack + " noise --amplitude 0.1 --seed " + std::to_string(seed) + " " + q(dir + "/in.gltf") +
+           " --out-dir " + q(out) + " --threads 1";
   };
   // What each seed writes when alone.
   std::vector<std::pair<std::vector<std::uint8_t>, std::vector<std::uint8_t>>> alone;
@@ -200,10 +207,8 @@ TEST_CASE("8 concurrent writers of one .gltf: each waits for the folder's lock, 
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     CHECK(staged == 8);
     CHECK(!done);
-    if (before.empty())
-      CHECK(!wmtest::file_exists(race + "/in.gltf"));
-    else
-      CHECK(wmtest::read_bytes(race + "/in.gltf") == before);
+    if (before.empty()) CHECK(!wmtest::file_exists(race + "/in.gltf"));
+    else CHECK(wmtest::read_bytes(race + "/in.gltf") == before);
     // 3. Released together: one writer's .gltf with the same writer's .bin.
     ::close(lock);
     writers.join();
@@ -276,17 +281,15 @@ TEST_CASE("peak memory: each reader and the marking chain within the documented 
   struct Bound {
     double per_input_byte, per_face;
   };
-  const std::map<std::string, Bound> bound = {{"OBJ", {4, 0}},         {"PLY", {4, 0}},          {"OFF", {4, 0}},
-                                              {"STL", {4, 0}},         {"GLB", {8, 0}},          {"glTF", {10, 0}},
-                                              {"wmc", {4, 0}},         {"Draco GLB", {0, 200}}, {"meshopt GLB", {0, 160}}};
+  const std::map<std::string, Bound> bound = {{"OBJ", {4, 0}}, {"PLY", {4, 0}},         {"OFF", {4, 0}},
+                                              {"STL", {4, 0}}, {"GLB", {8, 0}},         {"glTF", {10, 0}},
+                                              {"wmc", {4, 0}}, {"Draco GLB", {0, 200}}, {"meshopt GLB", {0, 160}}};
   const double faces = double(wm::read_document_file(wmtest::source_dir() + "/data/blob.obj").mesh.num_faces());
   for (const Sample& s : blob_in_every_format(dir)) {
     CAPTURE(s.format);
     const Child c = forked([&] {
-      if (s.format == "wmc")
-        wm::read_wmc(wm::read_file_bytes(s.path), s.path);
-      else
-        wm::read_document_file(s.path);
+      if (s.format == "wmc") wm::read_wmc(wm::read_file_bytes(s.path), s.path);
+      else wm::read_document_file(s.path);
     });
     REQUIRE(c.status == 0);
     const double used = c.peak_mib - base, size = input_mib(s);
@@ -297,17 +300,20 @@ TEST_CASE("peak memory: each reader and the marking chain within the documented 
   }
   // The chain, a process of its own: wm-embed reads, analyses, marks and writes the OBJ.
   const std::string blob = wmtest::source_dir() + "/data/blob.obj";
-  const Child e = executed({wmtest::tool("wm-embed"), "-q", "--threads", "1", "--key", "k", blob, "-o", dir + "/marked.obj"});
+  const Child e =
+      executed({wmtest::tool("wm-embed"), "-q", "--threads", "1", "--key", "k", blob, "-o", dir + "/marked.obj"});
   REQUIRE(e.status == 0);
   const double size = input_mib({"OBJ", blob});
-  MESSAGE("wm-embed OBJ -> OBJ: " << size << " MiB in, peak " << e.peak_mib << " MiB = " << e.peak_mib / size << " x the input");
+  MESSAGE("wm-embed OBJ -> OBJ: " << size << " MiB in, peak " << e.peak_mib << " MiB = " << e.peak_mib / size
+                                  << " x the input");
   if (kMemoryMeasured) CHECK(e.peak_mib <= 25 * size);
 }
 
 TEST_CASE("peak memory: resource bombs are refused in a few MiB") {
   const std::string dir = wmtest::temp_dir();
   // A 60-byte .gltf whose buffer is /dev/zero: refused before a byte is read.
-  wmtest::write_text(dir + "/zero.gltf", R"({"asset":{"version":"2.0"},"buffers":[{"byteLength":4000000000,"uri":"/dev/zero"}]})");
+  wmtest::write_text(dir + "/zero.gltf",
+                     R"({"asset":{"version":"2.0"},"buffers":[{"byteLength":4000000000,"uri":"/dev/zero"}]})");
   const Child z = executed({wmtest::tool("wm-analyze"), "--info", dir + "/zero.gltf"});
   CHECK(z.status == 3);
   if (kMemoryMeasured) CHECK(z.peak_mib < 32);
@@ -316,11 +322,13 @@ TEST_CASE("peak memory: resource bombs are refused in a few MiB") {
   // encoder; refused before encoding (exit 4: the writer cannot store it).
   const std::vector<std::uint8_t> drc = wmtest::read_bytes(fuzz_dir() + "/draco/encode-28-bit-timeout.drc");
   wmtest::write_bytes(dir + "/bits28.glb", wmfuzz::glb_around(drc.data() + 8, drc.size() - 8, wmfuzz::le32(drc.data()),
-                                                             wmfuzz::le32(drc.data() + 4)));
-  const Child d = executed({wmtest::tool("wm-attack"), "scale", "--factor", "2", dir + "/bits28.glb", "-o", dir + "/out.glb"});
+                                                              wmfuzz::le32(drc.data() + 4)));
+  const Child d =
+      executed({wmtest::tool("wm-attack"), "scale", "--factor", "2", dir + "/bits28.glb", "-o", dir + "/out.glb"});
   CHECK(d.status == 4);
   if (kMemoryMeasured) CHECK(d.peak_mib < 64);
   CHECK(d.seconds < 5);
   CHECK(!wmtest::file_exists(dir + "/out.glb"));
-  MESSAGE("28-bit Draco positions, re-encoded: exit " << d.status << ", peak " << d.peak_mib << " MiB, " << d.seconds << " s");
+  MESSAGE("28-bit Draco positions, re-encoded: exit " << d.status << ", peak " << d.peak_mib << " MiB, " << d.seconds
+                                                      << " s");
 }

@@ -144,7 +144,7 @@ void flip_edge(Mesh& m, U32 f, U32 k) {
 // A regular 8×6 torus with two flipped diagonals: four valence-5 and four valence-7 vertices.
 Mesh torus_with_flips() {
   Mesh t = wmtest::torus(8, 6, 1.0, 0.4);
-  flip_edge(t, 0, 1);    // cell (0, 0)
+  flip_edge(t, 0, 1);                // cell (0, 0)
   flip_edge(t, 2 * (4 * 6 + 3), 1);  // cell (4, 3)
   return t;
 }
@@ -459,7 +459,8 @@ namespace {
 Mesh crop(const Mesh& m, double fraction, std::array<double, 3> n, std::uint64_t seed, std::vector<U32>& orig) {
   const U32 nv = U32(m.num_vertices());
   std::vector<double> s(nv);
-  for (U32 v = 0; v < nv; ++v) s[v] = n[0] * m.positions[3 * v] + n[1] * m.positions[3 * v + 1] + n[2] * m.positions[3 * v + 2];
+  for (U32 v = 0; v < nv; ++v)
+    s[v] = n[0] * m.positions[3 * v] + n[1] * m.positions[3 * v + 1] + n[2] * m.positions[3 * v + 2];
   std::vector<double> sorted = s;
   std::sort(sorted.begin(), sorted.end());
   const double cut = sorted[std::size_t(double(nv) * (1.0 - fraction))];
@@ -519,7 +520,8 @@ CropStats compare_with_known(const Hierarchy& h, const Known& k, const std::vect
     }
     for (std::size_t i = 0; i < R.num_faces(); ++i) {
       ++st.checked;
-      if (!faces[std::size_t(kl)].count(canon_face(orig[R.faces[3 * i]], orig[R.faces[3 * i + 1]], orig[R.faces[3 * i + 2]])))
+      if (!faces[std::size_t(kl)].count(
+              canon_face(orig[R.faces[3 * i]], orig[R.faces[3 * i + 1]], orig[R.faces[3 * i + 2]])))
         ++st.mislabels;
     }
     char buf[64];
@@ -570,15 +572,15 @@ TEST_CASE("relaxed recovery of cropped meshes: zero mislabels, coverage per leve
         wm::validate_hierarchy(h, "crop");
         if (h.depth() > c.k.h.depth())
           for (const wm::ComponentReport& r : h.reports[0].components)
-            MESSAGE("spurious level: component " << r.component << " faces " << r.faces << " covered " << r.covered_faces
-                                                 << " candidates " << r.candidates << " note " << r.note);
+            MESSAGE("spurious level: component " << r.component << " faces " << r.faces << " covered "
+                                                 << r.covered_faces << " candidates " << r.candidates << " note "
+                                                 << r.note);
         CropStats st = compare_with_known(h, c.k, orig);
         CHECK(st.mislabels == 0);
         CHECK(h.depth() >= 2);
         CHECK(h.reports.back().coverage() >= 0.9);
         MESSAGE(c.name << ", " << int(100 * frac) << " % of the vertices cut (plane " << d << "): J = " << h.depth()
-                       << ", coverage (kept coefficients) fine -> coarse: " << st.coverage << "; "
-                       << h.stop_reason);
+                       << ", coverage (kept coefficients) fine -> coarse: " << st.coverage << "; " << h.stop_reason);
         if (h.depth() == 0) continue;
         // The analysis of the cropped mesh reproduces the uncropped coefficients exactly.
         wm::Wavelets wc = wm::analyze_lazy(h, m.positions);
@@ -624,7 +626,8 @@ TEST_CASE("parallel topology: the same hierarchy and the same first defect for 1
   // Two defects far apart in vertex order: every thread count names the first one.
   Mesh bad = m;
   for (std::size_t f : {std::size_t(17), m.num_faces() - 5})
-    bad.faces.insert(bad.faces.end(), bad.faces.begin() + std::ptrdiff_t(3 * f), bad.faces.begin() + std::ptrdiff_t(3 * f + 3));
+    bad.faces.insert(bad.faces.end(), bad.faces.begin() + std::ptrdiff_t(3 * f),
+                     bad.faces.begin() + std::ptrdiff_t(3 * f + 3));
   const Hierarchy b1 = recover(bad, 1), b2 = recover(bad, 2);
   CHECK(b1.failed);
   CHECK(b1.stop_reason.find("(non-manifold)") != std::string::npos);
@@ -662,8 +665,8 @@ void check_file(const std::string& rel, int levels, std::size_t base_vertices, s
   CAPTURE(rel);
   const wm::Document doc = wm::read_document_file(shared_file(rel));
   Hierarchy h = wm::recover_hierarchy(doc.mesh);
-  MESSAGE(rel << ": " << doc.mesh.num_vertices() << " V, " << doc.mesh.num_faces() << " F, J = " << h.depth()
-              << "; " << h.stop_reason);
+  MESSAGE(rel << ": " << doc.mesh.num_vertices() << " V, " << doc.mesh.num_faces() << " F, J = " << h.depth() << "; "
+              << h.stop_reason);
   REQUIRE(h.depth() == levels);
   std::vector<U32> in;
   Mesh base = wm::level_mesh(h, doc.mesh, 0, &in);

@@ -40,13 +40,13 @@ wm::InputError read_error(const Bytes& bytes, const std::string& name) {
 }
 
 // The error names the file and the place, and its message contains `what`.
-#define CHECK_INPUT_ERROR(bytes, name, place_, what_)                                \
-  do {                                                                               \
-    wm::InputError e_ = read_error(bytes, name);                                     \
-    CHECK(e_.file() == (name));                                                      \
-    CHECK(e_.place() == (place_));                                                   \
-    CHECK_MESSAGE(e_.message().find(what_) != std::string::npos, e_.what());         \
-    CHECK(std::string(e_.what()).find(std::string(name) + ":" + (place_)) == 0);     \
+#define CHECK_INPUT_ERROR(bytes, name, place_, what_)                            \
+  do {                                                                           \
+    wm::InputError e_ = read_error(bytes, name);                                 \
+    CHECK(e_.file() == (name));                                                  \
+    CHECK(e_.place() == (place_));                                               \
+    CHECK_MESSAGE(e_.message().find(what_) != std::string::npos, e_.what());     \
+    CHECK(std::string(e_.what()).find(std::string(name) + ":" + (place_)) == 0); \
   } while (0)
 
 bool bit_equal(const std::vector<double>& a, const std::vector<double>& b) {
@@ -150,8 +150,7 @@ wm::Mesh float_icosahedron() {
 void check_same_corners(const wm::Mesh& read, const wm::Mesh& orig) {
   REQUIRE(read.num_faces() == orig.num_faces());
   for (std::size_t f = 0; f < orig.num_faces(); ++f)
-    for (int k = 0; k < 3; ++k)
-      CHECK(read.vertex(read.faces[3 * f + k]) == orig.vertex(orig.faces[3 * f + k]));
+    for (int k = 0; k < 3; ++k) CHECK(read.vertex(read.faces[3 * f + k]) == orig.vertex(orig.faces[3 * f + k]));
 }
 
 const char* kObj =
@@ -201,9 +200,9 @@ TEST_CASE("OBJ: write-back with unchanged positions is byte-identical, changed o
   wm::Document doc = read_text(kObj, "t.obj");
   CHECK(wm::write_document(doc, doc.mesh.positions).bytes == to_bytes(kObj));
   std::vector<double> p = doc.mesh.positions;
-  p[3 * 1 + 0] = 0.1;            // x of vertex 1; its y, z and colour stay as they were
-  p[3 * 2 + 2] = 1.0 / 3.0;      // z of vertex 2
-  p[3 * 4 + 2] = -0.0;           // -0.0 is a change from 1e0, written as "-0"
+  p[3 * 1 + 0] = 0.1;        // x of vertex 1; its y, z and colour stay as they were
+  p[3 * 2 + 2] = 1.0 / 3.0;  // z of vertex 2
+  p[3 * 4 + 2] = -0.0;       // -0.0 is a change from 1e0, written as "-0"
   p[3 * 0 + 1] = -2.5e-300;
   wm::Output out = wm::write_document(doc, p);
   std::string expect = kObj;
@@ -277,8 +276,10 @@ TEST_CASE("OFF: variants, comments, polygons, colours") {
   SUBCASE("NOFF, STCNOFF and nOFF of dimension 3") {
     wm::Document a = read_text("NOFF\n3 1 0\n0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0 0 0 1\n3 0 1 2\n", "n.off");
     CHECK(a.mesh.positions == std::vector<double>{0, 0, 0, 1, 0, 0, 0, 1, 0});
-    wm::Document b = read_text("STCNOFF\n3 1 0\n0 0 0 0 0 1 1 1 1 1 0 0\n1 0 0 0 0 1 1 1 1 1 1 0\n"
-                               "0 1 0 0 0 1 1 1 1 1 0 1\n3 0 1 2\n", "s.off");
+    wm::Document b = read_text(
+        "STCNOFF\n3 1 0\n0 0 0 0 0 1 1 1 1 1 0 0\n1 0 0 0 0 1 1 1 1 1 1 0\n"
+        "0 1 0 0 0 1 1 1 1 1 0 1\n3 0 1 2\n",
+        "s.off");
     CHECK(b.mesh.positions == std::vector<double>{0, 0, 0, 1, 0, 0, 0, 1, 0});
     wm::Document c = read_text("nOFF\n3\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 2 1 0\n", "d.off");
     CHECK(c.mesh.faces == std::vector<std::uint32_t>{2, 1, 0});
@@ -345,7 +346,7 @@ TEST_CASE("PLY ascii: extra elements and properties, any property order, polygon
   CHECK(doc.mesh.faces == std::vector<std::uint32_t>{0, 1, 2, 0, 2, 3, 1, 4, 2});
   CHECK(wm::write_document(doc, doc.mesh.positions).bytes == to_bytes(kAsciiPly));
   std::vector<double> p = doc.mesh.positions;
-  p[3] = 0.1;       // x of vertex 1 (declared last)
+  p[3] = 0.1;        // x of vertex 1 (declared last)
   p[3 * 4 + 2] = 3;  // z of vertex 4 (declared first)
   p[3 * 4 + 1] = -1.0 / 3;
   wm::Output out = wm::write_document(doc, p);
@@ -445,8 +446,9 @@ TEST_CASE("PLY binary: little and big endian, mixed types, lists anywhere, write
 
 TEST_CASE("PLY binary: integer coordinates and float range on write") {
   Bin b;
-  b.text("ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty int16 x\nproperty uint8 y\n"
-         "property float z\nelement face 1\nproperty list uint8 uint16 vertex_indices\nend_header\n");
+  b.text(
+      "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty int16 x\nproperty uint8 y\n"
+      "property float z\nelement face 1\nproperty list uint8 uint16 vertex_indices\nend_header\n");
   for (int v = 0; v < 3; ++v) b.put(std::int16_t(-100 * v)), b.put(std::uint8_t(v)), b.put(float(v));
   b.put(std::uint8_t(3)), b.put(std::uint16_t(0)), b.put(std::uint16_t(1)), b.put(std::uint16_t(2));
   wm::Document doc = wm::read_document(b.b, "i.ply");
@@ -471,15 +473,17 @@ TEST_CASE("PLY: triangle strips, -1 restarts, alternating orientation, joining t
       "ply\nformat ascii 1.0\nelement vertex 9\nproperty float x\nproperty float y\nproperty float z\n"
       "element tristrips 1\nproperty list int int vertex_indices\nend_header\n";
   std::string verts;
-  for (int v = 0; v < 9; ++v) verts += std::to_string(v) + " " + std::to_string(v * v) + " " + std::to_string(v % 2) + "\n";
+  for (int v = 0; v < 9; ++v)
+    verts += std::to_string(v) + " " + std::to_string(v * v) + " " + std::to_string(v % 2) + "\n";
   wm::Document doc = read_text(head + verts + "12 0 1 2 3 4 -1 5 6 7 7 8 8\n", "s.ply");
   // 0 1 2 3 4: (0,1,2) (2,1,3) (2,3,4); 5 6 7 7 8 8: (5,6,7) then (7,6,7) (7,7,8) (8,7,8) dropped.
   CHECK(doc.mesh.faces == std::vector<std::uint32_t>{0, 1, 2, 2, 1, 3, 2, 3, 4, 5, 6, 7});
   // The same in binary big endian.
   Bin b;
   b.big = true;
-  b.text("ply\nformat binary_big_endian 1.0\nelement vertex 9\nproperty float x\nproperty float y\n"
-         "property float z\nelement tristrips 1\nproperty list int int vertex_indices\nend_header\n");
+  b.text(
+      "ply\nformat binary_big_endian 1.0\nelement vertex 9\nproperty float x\nproperty float y\n"
+      "property float z\nelement tristrips 1\nproperty list int int vertex_indices\nend_header\n");
   for (int v = 0; v < 9; ++v) b.put(float(v)), b.put(float(v * v)), b.put(float(v % 2));
   b.put(std::int32_t(12));
   for (int i : {0, 1, 2, 3, 4, -1, 5, 6, 7, 7, 8, 8}) b.put(std::int32_t(i));
@@ -563,8 +567,9 @@ TEST_CASE("PLY: bad input names the line, element item or byte") {
   }
   {
     Bin b;
-    b.text("ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-           "property float z\nelement face 1\nproperty list uint int vertex_indices\nend_header\n");
+    b.text(
+        "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+        "property float z\nelement face 1\nproperty list uint int vertex_indices\nend_header\n");
     for (int i = 0; i < 9; ++i) b.put(float(i));
     b.put(std::uint32_t(4000000000u));  // a list of 4 billion indices in a tiny file
     CHECK_INPUT_ERROR(b.b, "huge.ply", "face 0", "file ends inside element 'face'");
@@ -807,10 +812,14 @@ TEST_CASE("detection: a truncated binary STL is STL, other binary data stays unr
 
 TEST_CASE("mutated and truncated files give InputError or a valid mesh, never a crash") {
   const wm::Mesh ico = float_icosahedron();
-  const std::vector<Bytes> seeds = {
-      to_bytes(kObj), to_bytes(kAsciiPly), binary_ply(false, true), binary_ply(true, false),
-      wm::write_mesh(ico, wm::Format::off).bytes, wm::write_mesh(ico, wm::Format::stl).bytes,
-      to_bytes(ascii_stl(ico, "f")), wm::write_mesh(ico, wm::Format::ply).bytes};
+  const std::vector<Bytes> seeds = {to_bytes(kObj),
+                                    to_bytes(kAsciiPly),
+                                    binary_ply(false, true),
+                                    binary_ply(true, false),
+                                    wm::write_mesh(ico, wm::Format::off).bytes,
+                                    wm::write_mesh(ico, wm::Format::stl).bytes,
+                                    to_bytes(ascii_stl(ico, "f")),
+                                    wm::write_mesh(ico, wm::Format::ply).bytes};
   wmtest::Rng rng(42);
   int ok = 0, rejected = 0;
   for (const Bytes& seed : seeds)
@@ -873,10 +882,8 @@ TEST_CASE("shared data: read, write back byte-identical, and patch positions") {
     const Bytes out = wm::write_document(doc, p).bytes;
     wm::Document again = wm::read_document(out, c.path);
     CHECK(again.mesh.faces == doc.mesh.faces);
-    if (c.float_storage)
-      CHECK(again.mesh.positions == as_float(p));
-    else
-      CHECK(bit_equal(again.mesh.positions, p));
+    if (c.float_storage) CHECK(again.mesh.positions == as_float(p));
+    else CHECK(bit_equal(again.mesh.positions, p));
     if (!c.float_storage) {
       // Text: every line but the vertex lines is unchanged, and so is the line count.
       std::vector<std::string> a = lines_of(doc.bytes), b = lines_of(out);
@@ -925,8 +932,10 @@ TEST_CASE("large: a 1M-face binary PLY reads and writes back exactly") {
 
 TEST_CASE("OBJ: the most negative index is refused, not negated (UBSan: -LLONG_MIN)") {
   const std::string head = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
-  CHECK_INPUT_ERROR(to_bytes(head + "f -9223372036854775808 1 2\n"), "m.obj", "line 4", "refers before the first vertex");
-  CHECK_INPUT_ERROR(to_bytes(head + "f -9223372036854775807 1 2\n"), "m.obj", "line 4", "refers before the first vertex");
+  CHECK_INPUT_ERROR(to_bytes(head + "f -9223372036854775808 1 2\n"), "m.obj", "line 4",
+                    "refers before the first vertex");
+  CHECK_INPUT_ERROR(to_bytes(head + "f -9223372036854775807 1 2\n"), "m.obj", "line 4",
+                    "refers before the first vertex");
   // One past the range of long long is not a number at all (from_chars reports the overflow).
   CHECK_INPUT_ERROR(to_bytes(head + "f -9223372036854775809 1 2\n"), "m.obj", "line 4", "is not a face vertex");
   CHECK_INPUT_ERROR(to_bytes(head + "f 99999999999999999999 1 2\n"), "m.obj", "line 4", "is not a face vertex");
@@ -983,7 +992,7 @@ TEST_CASE("OBJ: one grammar: a comment ending in a backslash is read and rewritt
       "g side # another \\\n"
       "f 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n"
       "bevel off\n57 0\n"  // kept; not statements detection opens an OBJ with: written after the vertices
-      "vt 0 \\\n 0\n";  // a real continuation: vt 0 0
+      "vt 0 \\\n 0\n";     // a real continuation: vt 0 0
   const wm::Document doc = read_text(text, "c.obj");
   REQUIRE(doc.mesh.num_vertices() == 4);
   REQUIRE(doc.mesh.num_faces() == 4);
@@ -1016,8 +1025,9 @@ TEST_CASE("OFF and STL: one grammar: the rewrite reads what the reader read (iss
       " endloop\nendfacet\nendsolid facet vertex vertex\n";
   // OFF: nOFF with its dimension and the counts on lines of their own, colours on vertex and
   // face lines, a comment; the rewrite used to take the dimension line for the counts.
-  const std::string off = "nOFF\n3\n4 2 0\n0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255 # c\n1 1 0 9 9 9\n"
-                          "3 0 1 2 1 0 0\n3 1 3 2 0 1 0\n";
+  const std::string off =
+      "nOFF\n3\n4 2 0\n0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255 # c\n1 1 0 9 9 9\n"
+      "3 0 1 2 1 0 0\n3 1 3 2 0 1 0\n";
   for (const auto& item : {std::pair{stl, "n.stl"}, std::pair{off, "n.off"}}) {
     const std::string& text = item.first;
     const char* name = item.second;
@@ -1030,7 +1040,8 @@ TEST_CASE("OFF and STL: one grammar: the rewrite reads what the reader read (iss
   }
   const wm::Document doc = read_text(off, "n.off");
   const std::string o = to_string(wm::rewrite_document(doc, wm::identity_rewrite(doc)).bytes);
-  CHECK(o == "nOFF\n3\n4 2 0\n0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255\n1 1 0 9 9 9\n3 0 1 2 1 0 0\n3 1 3 2 0 1 0\n");
+  CHECK(o ==
+        "nOFF\n3\n4 2 0\n0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255\n1 1 0 9 9 9\n3 0 1 2 1 0 0\n3 1 3 2 0 1 0\n");
 }
 
 TEST_CASE("PLY: one grammar: the rewrite reads the reader's header and values (issue 15)") {
@@ -1038,21 +1049,24 @@ TEST_CASE("PLY: one grammar: the rewrite reads the reader's header and values (i
   // it, and the rewrite, which parsed the file a second time, refused a count beyond the file's
   // size with an internal error (exit 5). Header lines are kept as the reader split them (a CR
   // before the newline, tabs, comments, obj_info), elements in their order.
-  const std::string head = "ply\r\nformat ascii 1.0\r\ncomment\tmade by hand\r\nobj_info x\r\nelement vertex 4\r\n"
-                           "property float x\r\nproperty float y\r\nproperty float z\r\nproperty uchar red\r\n"
-                           "element nothing 100000000\r\nelement material 1\r\nproperty list uchar short v\r\n"
-                           "element face 2\r\nproperty list uchar int vertex_indices\r\nend_header\r\n";
+  const std::string head =
+      "ply\r\nformat ascii 1.0\r\ncomment\tmade by hand\r\nobj_info x\r\nelement vertex 4\r\n"
+      "property float x\r\nproperty float y\r\nproperty float z\r\nproperty uchar red\r\n"
+      "element nothing 100000000\r\nelement material 1\r\nproperty list uchar short v\r\n"
+      "element face 2\r\nproperty list uchar int vertex_indices\r\nend_header\r\n";
   const std::string text = head + "0 0 0 1\n1 0 0 2\n0 1 0 3\n1 1 0 4\n2 -5 7\n3 0 1 2\n3 1 3 2\n";
   const wm::Document doc = read_text(text, "g.ply");
   REQUIRE(doc.mesh.num_faces() == 2);
   const std::string o = to_string(wm::rewrite_document(doc, wm::identity_rewrite(doc)).bytes);
-  CHECK(o == "ply\nformat ascii 1.0\ncomment\tmade by hand\nobj_info x\nelement vertex 4\nproperty float x\n"
-             "property float y\nproperty float z\nproperty uchar red\nelement nothing 100000000\nelement material 1\n"
-             "property list uchar short v\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n"
-             "0 0 0 1\n1 0 0 2\n0 1 0 3\n1 1 0 4\n2 -5 7\n3 0 1 2\n3 1 3 2\n");
+  CHECK(o ==
+        "ply\nformat ascii 1.0\ncomment\tmade by hand\nobj_info x\nelement vertex 4\nproperty float x\n"
+        "property float y\nproperty float z\nproperty uchar red\nelement nothing 100000000\nelement material 1\n"
+        "property list uchar short v\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n"
+        "0 0 0 1\n1 0 0 2\n0 1 0 3\n1 1 0 4\n2 -5 7\n3 0 1 2\n3 1 3 2\n");
   // Binary: the same element, with a count beyond 64 bits' worth of the file, and the rewrite
   // reads back as the same mesh.
-  const Bytes ply = wmtest::read_bytes(wmtest::source_dir() + "/fuzz/regressions/ply/rewrite-element-without-properties.ply");
+  const Bytes ply =
+      wmtest::read_bytes(wmtest::source_dir() + "/fuzz/regressions/ply/rewrite-element-without-properties.ply");
   const wm::Document bin = wm::read_document(ply, "b.ply");
   REQUIRE(bin.mesh.num_faces() > 0);
   const wm::Document back = wm::read_document(wm::rewrite_document(bin, wm::identity_rewrite(bin)).bytes, "b.ply");
@@ -1067,7 +1081,8 @@ TEST_CASE("counts that promise more than the file holds, and counts beyond 64 bi
   const std::string ply_props = "\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
   CHECK_INPUT_ERROR(to_bytes(ply_head + "4294967295" + ply_props + "abcdefghijkl"), "c.ply", "vertex 1",
                     "announces 4294967295 items");
-  CHECK_INPUT_ERROR(to_bytes(ply_head + "99999999999999999999" + ply_props), "c.ply", "line 3", "is not an element count");
+  CHECK_INPUT_ERROR(to_bytes(ply_head + "99999999999999999999" + ply_props), "c.ply", "line 3",
+                    "is not an element count");
   CHECK_INPUT_ERROR(to_bytes("OFF\n4000000000 1 0\n0 0 0\n"), "c.off", "line 2", "more than the");
   CHECK_INPUT_ERROR(to_bytes("OFF\n3 4000000000 0\n0 0 0\n1 0 0\n0 1 0\n"), "c.off", "line 2", "more than the");
   CHECK_INPUT_ERROR(to_bytes("OFF\n18446744073709551616 1 0\n"), "c.off", "line 2", "is not a vertex count");
@@ -1094,7 +1109,8 @@ TEST_CASE("fuzz regressions: every input kept in fuzz/regressions/ is refused or
       }
       std::vector<double> moved = doc.mesh.positions;
       for (double& x : moved) x *= 2;
-      for (const wm::Output& out : {wm::write_document(doc, moved), wm::rewrite_document(doc, wm::identity_rewrite(doc))}) {
+      for (const wm::Output& out :
+           {wm::write_document(doc, moved), wm::rewrite_document(doc, wm::identity_rewrite(doc))}) {
         const wm::Document back = wm::read_document(out.bytes, name);
         CHECK(back.format == doc.format);
         CHECK(back.mesh.faces == doc.mesh.faces);

@@ -42,7 +42,9 @@ namespace {
 
 using wmtest::Validation;
 
-std::map<std::string, Validation> validate(const std::vector<std::string>& files) { return wmtest::validate_gltf(files); }
+std::map<std::string, Validation> validate(const std::vector<std::string>& files) {
+  return wmtest::validate_gltf(files);
+}
 
 // The output has no validator error that the input does not have.
 void check_no_new_errors(const Validation& in, const Validation& out, const std::string& what) {
@@ -222,7 +224,8 @@ std::vector<std::vector<double>> face_tuples(const gl::DracoData& d, bool with_p
 
 // Compares everything but positions of `out` with `in`; with exact_draco_positions, Draco
 // positions must decode identically too.
-void compare_assets(const std::string& in_path, const std::string& out_path, bool conversion, bool exact_draco_positions) {
+void compare_assets(const std::string& in_path, const std::string& out_path, bool conversion,
+                    bool exact_draco_positions) {
   const gl::Asset in = load(in_path), out = load(out_path);
   const bool draco = has_draco(in.json);
   const std::size_t views = in.json.contains("bufferViews") ? in.json["bufferViews"].size() : 0;
@@ -289,7 +292,8 @@ double nearest_gap(const std::vector<double>& a, const std::vector<double>& b, d
     return (std::uint64_t(x) * 73856093u) ^ (std::uint64_t(y) * 19349663u) ^ (std::uint64_t(z) * 83492791u);
   };
   auto cellof = [&](double c) { return long(std::floor(c / cell)); };
-  for (std::size_t i = 0; 3 * i < b.size(); ++i) grid[key(cellof(b[3 * i]), cellof(b[3 * i + 1]), cellof(b[3 * i + 2]))].push_back(i);
+  for (std::size_t i = 0; 3 * i < b.size(); ++i)
+    grid[key(cellof(b[3 * i]), cellof(b[3 * i + 1]), cellof(b[3 * i + 2]))].push_back(i);
   double worst = 0;
   for (std::size_t i = 0; 3 * i < a.size(); ++i) {
     double best = 1e300;
@@ -301,7 +305,8 @@ double nearest_gap(const std::vector<double>& a, const std::vector<double>& b, d
           if (it == grid.end()) continue;
           for (std::size_t j : it->second) {
             double d = 0;
-            for (int k = 0; k < 3; ++k) d = std::max(d, std::fabs(a[3 * i + std::size_t(k)] - b[3 * j + std::size_t(k)]));
+            for (int k = 0; k < 3; ++k)
+              d = std::max(d, std::fabs(a[3 * i + std::size_t(k)] - b[3 * j + std::size_t(k)]));
             best = std::min(best, d);
           }
         }
@@ -333,8 +338,9 @@ void put_i16(std::vector<std::uint8_t>& b, std::int16_t v) { put_u16(b, static_c
 // A .gltf (data URI buffer) from JSON and binary data; "buffers" is set here.
 std::vector<std::uint8_t> make_gltf(Json j, const std::vector<std::uint8_t>& bin) {
   j["asset"] = {{"version", "2.0"}};
-  j["buffers"] = Json::array({{{"byteLength", bin.size()},
-                               {"uri", "data:application/octet-stream;base64," + gl::base64_encode(bin.data(), bin.size())}}});
+  j["buffers"] =
+      Json::array({{{"byteLength", bin.size()},
+                    {"uri", "data:application/octet-stream;base64," + gl::base64_encode(bin.data(), bin.size())}}});
   std::string s = j.dump();
   return std::vector<std::uint8_t>(s.begin(), s.end());
 }
@@ -350,8 +356,12 @@ std::vector<std::uint8_t> square_bin() {
 Json square_json() {
   Json j;
   j["meshes"] = Json::array({{{"primitives", Json::array({{{"attributes", {{"POSITION", 0}}}, {"indices", 1}}})}}});
-  j["accessors"] = Json::array({{{"bufferView", 0}, {"componentType", 5126}, {"count", 4}, {"type", "VEC3"},
-                                 {"min", {0.0, 0.0, 0.0}}, {"max", {1.0, 1.0, 0.0}}},
+  j["accessors"] = Json::array({{{"bufferView", 0},
+                                 {"componentType", 5126},
+                                 {"count", 4},
+                                 {"type", "VEC3"},
+                                 {"min", {0.0, 0.0, 0.0}},
+                                 {"max", {1.0, 1.0, 0.0}}},
                                 {{"bufferView", 1}, {"componentType", 5123}, {"count", 6}, {"type", "SCALAR"}}});
   j["bufferViews"] = Json::array({{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 48}},
                                   {{"buffer", 0}, {"byteOffset", 48}, {"byteLength", 12}}});
@@ -558,8 +568,8 @@ TEST_CASE("moved positions: re-read, seam copies together, min/max updated, vali
         CHECK(jo["max"][k].get<double>() == hi);
         if (ji.contains("max") && !ji.value("normalized", false)) {
           // Draco: the input's max is of the unquantized data; both grids contribute.
-          const double tol = 1e-6 * std::fabs(ji["max"][k].get<double>()) +
-                             1.01 * std::max(step, wm::position_storage_step(r));
+          const double tol =
+              1e-6 * std::fabs(ji["max"][k].get<double>()) + 1.01 * std::max(step, wm::position_storage_step(r));
           CHECK(std::fabs(jo["max"][k].get<double>() - c.scale * ji["max"][k].get<double>()) <= tol);
         }
       }
@@ -694,15 +704,12 @@ TEST_CASE("sparse accessors: substituted positions are written to the sparse val
     const double x_in = gl::load_component(base_in + e * info.stride, gl::kFloat);
     const double x_out = gl::load_component(base_out + e * oinfo.stride, gl::kFloat);
     INFO("element " << e);
-    if (sub)
-      CHECK(x_out == x_in);
-    else
-      CHECK(x_out == x_in + 0.5);
+    if (sub) CHECK(x_out == x_in);
+    else CHECK(x_out == x_in + 0.5);
   }
   const std::uint8_t* vals = b.buffers[0].bytes.data() + oinfo.sparse_value_offset;
   for (std::size_t j = 0; j < sparse.size(); ++j)
-    CHECK(gl::load_component(vals + 12 * j, gl::kFloat) ==
-          static_cast<float>(p[3 * d.welded_of_source[sparse[j]]]));
+    CHECK(gl::load_component(vals + 12 * j, gl::kFloat) == static_cast<float>(p[3 * d.welded_of_source[sparse[j]]]));
   wm::Document r = read(out);
   CHECK(r.mesh.positions == p);
 
@@ -714,8 +721,13 @@ TEST_CASE("sparse accessors: substituted positions are written to the sparse val
   Json j;
   j["meshes"] = Json::array({{{"primitives", Json::array({{{"attributes", {{"POSITION", 0}}}, {"indices", 1}}})}}});
   j["accessors"] = Json::array(
-      {{{"componentType", 5126}, {"count", 3}, {"type", "VEC3"}, {"min", {0.0, 0.0, 0.0}}, {"max", {1.0, 1.0, 0.0}},
-        {"sparse", {{"count", 2}, {"indices", {{"bufferView", 0}, {"componentType", 5123}}}, {"values", {{"bufferView", 1}}}}}},
+      {{{"componentType", 5126},
+        {"count", 3},
+        {"type", "VEC3"},
+        {"min", {0.0, 0.0, 0.0}},
+        {"max", {1.0, 1.0, 0.0}},
+        {"sparse",
+         {{"count", 2}, {"indices", {{"bufferView", 0}, {"componentType", 5123}}}, {"values", {{"bufferView", 1}}}}}},
        {{"bufferView", 2}, {"componentType", 5123}, {"count", 3}, {"type", "SCALAR"}}});
   j["bufferViews"] = Json::array({{{"buffer", 0}, {"byteLength", 4}},
                                   {{"buffer", 0}, {"byteOffset", 4}, {"byteLength", 24}},
@@ -746,13 +758,21 @@ TEST_CASE("strips, fans, points and lines, interleaved positions") {
   Json points = {{"attributes", {{"POSITION", 3}}}, {"mode", 0}};
   Json lines = {{"attributes", {{"POSITION", 0}}}, {"indices", 2}, {"mode", 1}};
   j["meshes"] = Json::array({{{"primitives", Json::array({strip, points, fan, lines})}}});
-  j["accessors"] = Json::array(
-      {{{"bufferView", 0}, {"componentType", 5126}, {"count", 4}, {"type", "VEC3"}, {"min", {0.0, 0.0, 0.0}},
-        {"max", {1.0, 1.0, 0.0}}},
-       {{"bufferView", 0}, {"byteOffset", 12}, {"componentType", 5126}, {"count", 4}, {"type", "VEC3"}},
-       {{"bufferView", 1}, {"componentType", 5123}, {"count", 4}, {"type", "SCALAR"}},
-       {{"bufferView", 2}, {"componentType", 5126}, {"count", 1}, {"type", "VEC3"}, {"min", {5.0, 5.0, 5.0}},
-        {"max", {5.0, 5.0, 5.0}}}});
+  j["accessors"] =
+      Json::array({{{"bufferView", 0},
+                    {"componentType", 5126},
+                    {"count", 4},
+                    {"type", "VEC3"},
+                    {"min", {0.0, 0.0, 0.0}},
+                    {"max", {1.0, 1.0, 0.0}}},
+                   {{"bufferView", 0}, {"byteOffset", 12}, {"componentType", 5126}, {"count", 4}, {"type", "VEC3"}},
+                   {{"bufferView", 1}, {"componentType", 5123}, {"count", 4}, {"type", "SCALAR"}},
+                   {{"bufferView", 2},
+                    {"componentType", 5126},
+                    {"count", 1},
+                    {"type", "VEC3"},
+                    {"min", {5.0, 5.0, 5.0}},
+                    {"max", {5.0, 5.0, 5.0}}}});
   j["bufferViews"] = Json::array({{{"buffer", 0}, {"byteLength", 96}, {"byteStride", 24}},
                                   {{"buffer", 0}, {"byteOffset", 96}, {"byteLength", 8}},
                                   {{"buffer", 0}, {"byteOffset", 104}, {"byteLength", 12}}});
@@ -909,12 +929,14 @@ TEST_CASE("bad input: InputError naming the file and the place") {
     check_input_error([&] { read(tmp + "/Box.gltf"); }, tmp + "/Box.gltf", "buffer 0");
   }
   SUBCASE("corrupt Draco data") {
-    std::vector<std::uint8_t> b = wmtest::read_bytes(data_path("gltf-draco-testdata/Box/glTF-Draco-Binary/Box_Draco.glb"));
+    std::vector<std::uint8_t> b =
+        wmtest::read_bytes(data_path("gltf-draco-testdata/Box/glTF-Draco-Binary/Box_Draco.glb"));
     const std::size_t bin_at = 20 + (std::size_t(b[12]) | std::size_t(b[13]) << 8) + 8;
     REQUIRE(std::memcmp(&b[bin_at], "DRACO", 5) == 0);
     for (std::size_t i = bin_at + 11; i < b.size(); ++i) b[i] = std::uint8_t(0xA5 ^ i);
     check_input_error(read_glb(b), "bad.glb", "bufferView 0");
-    std::vector<std::uint8_t> c = wmtest::read_bytes(data_path("gltf-draco-testdata/Box/glTF-Draco-Binary/Box_Draco.glb"));
+    std::vector<std::uint8_t> c =
+        wmtest::read_bytes(data_path("gltf-draco-testdata/Box/glTF-Draco-Binary/Box_Draco.glb"));
     c[bin_at] = 'X';
     check_input_error(read_glb(c), "bad.glb", "bufferView 0");
   }
@@ -952,8 +974,8 @@ TEST_CASE("bad input: InputError naming the file and the place") {
     for (int k = 0; k < 3; ++k) put_f32(bin, 0.5f);
     j["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", 60}, {"byteLength", 2}});
     j["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", 64}, {"byteLength", 12}});
-    j["accessors"][0]["sparse"] = {{"count", 1}, {"indices", {{"bufferView", 2}, {"componentType", 5123}}},
-                                   {"values", {{"bufferView", 3}}}};
+    j["accessors"][0]["sparse"] = {
+        {"count", 1}, {"indices", {{"bufferView", 2}, {"componentType", 5123}}}, {"values", {{"bufferView", 3}}}};
     check_input_error([&] { read_bytes_doc(make_gltf(j, bin)); }, "test.gltf", "accessor 0");
   }
   SUBCASE("invalid JSON") {
@@ -1066,7 +1088,8 @@ TEST_CASE("EXT_meshopt_compression: gltfpack and gltf-transform outputs of a mar
   wmtest::write_bytes(dir + "/blob.glb", wm::write_mesh(blob.mesh, wm::Format::glb).bytes);
   const std::string key = "meshopt key";
   REQUIRE(wmtest::run(wmtest::tool("wm-embed") + " -q --key " + q(key) + " " + q(dir + "/blob.glb") + " -o " +
-                      q(dir + "/m.glb")).status == 0);
+                      q(dir + "/m.glb"))
+              .status == 0);
   const std::string gp = npm_tool("gltfpack"), gt = npm_tool("gltf-transform"), in = q(dir + "/m.glb");
   struct Case {
     std::string name, command;
@@ -1277,7 +1300,7 @@ TEST_CASE("hostile URIs: nothing outside the asset's folder (or the resource roo
   }
   // An explicit root admits a sibling folder, and still refuses what leaves it.
   CHECK(read_error(files[2], dir) == "");
-  CHECK(read_error(files[6], dir) == "");   // the symlink stays inside dir
+  CHECK(read_error(files[6], dir) == "");  // the symlink stays inside dir
   CHECK(read_error(files[0], dir).find("absolute") != std::string::npos);
   CHECK(read_error(files[8], dir).find("outside") != std::string::npos);  // /dev/zero is outside dir
   // A buffer file shorter than its byteLength: refused before reading; a longer one is read to byteLength.
@@ -1339,8 +1362,9 @@ TEST_CASE("many primitives sharing one index accessor: read in linear time") {
     Json prims = Json::array();
     for (int p = 0; p < primitives; ++p) prims.push_back({{"attributes", {{"POSITION", 0}}}, {"indices", 1}});
     j["meshes"] = Json::array({{{"primitives", prims}}});
-    j["accessors"] = Json::array({{{"bufferView", 0}, {"componentType", 5126}, {"count", (g + 1) * (g + 1)}, {"type", "VEC3"}},
-                                  {{"bufferView", 1}, {"componentType", 5123}, {"count", nidx}, {"type", "SCALAR"}}});
+    j["accessors"] =
+        Json::array({{{"bufferView", 0}, {"componentType", 5126}, {"count", (g + 1) * (g + 1)}, {"type", "VEC3"}},
+                     {{"bufferView", 1}, {"componentType", 5123}, {"count", nidx}, {"type", "SCALAR"}}});
     j["bufferViews"] = Json::array({{{"buffer", 0}, {"byteLength", pos_bytes}},
                                     {{"buffer", 0}, {"byteOffset", pos_bytes}, {"byteLength", 2 * nidx}}});
     const std::vector<std::uint8_t> bytes = make_gltf(j, bin);
@@ -1348,8 +1372,8 @@ TEST_CASE("many primitives sharing one index accessor: read in linear time") {
     wm::Document d = read_bytes_doc(bytes);
     const double seconds = double(std::clock() - t0) / CLOCKS_PER_SEC;  // CPU time of the process
     CHECK(d.mesh.num_faces() == std::size_t(primitives) * nidx / 3);
-    MESSAGE(primitives << " primitives (" << bytes.size() / 1024 << " KiB, " << d.mesh.num_faces() << " faces): read in "
-                       << seconds << " s of CPU");
+    MESSAGE(primitives << " primitives (" << bytes.size() / 1024 << " KiB, " << d.mesh.num_faces()
+                       << " faces): read in " << seconds << " s of CPU");
     CHECK(seconds < 10.0);
   }
 }
@@ -1379,9 +1403,11 @@ TEST_CASE("hostile Draco: a small stream declaring huge counts is refused before
     bomb.insert(bomb.end(), payload.begin() + std::ptrdiff_t(faces_end), payload.end());
     Json j;
     j["extensionsUsed"] = {"KHR_draco_mesh_compression"};
-    j["meshes"] = Json::array({{{"primitives", Json::array({{{"attributes", {{"POSITION", 0}}},
-                                                              {"extensions", {{"KHR_draco_mesh_compression",
-                                                                               {{"bufferView", 0}, {"attributes", {{"POSITION", 0}}}}}}}}})}}});
+    j["meshes"] =
+        Json::array({{{"primitives", Json::array({{{"attributes", {{"POSITION", 0}}},
+                                                   {"extensions",
+                                                    {{"KHR_draco_mesh_compression",
+                                                      {{"bufferView", 0}, {"attributes", {{"POSITION", 0}}}}}}}}})}}});
     j["accessors"] = Json::array({{{"componentType", 5126}, {"count", 15362}, {"type", "VEC3"}}});
     j["bufferViews"] = Json::array({{{"buffer", 0}, {"byteLength", bomb.size()}}});
     const std::vector<std::uint8_t> bytes = make_gltf(j, bomb);
@@ -1390,7 +1416,8 @@ TEST_CASE("hostile Draco: a small stream declaring huge counts is refused before
     const ChildResult c = in_child([&] { read_bytes_doc(bytes, "bomb.gltf"); });
     CHECK(c.status == 3);
     CHECK(c.peak_mib < 256);
-    MESSAGE(bomb.size() << "-byte Draco stream declaring " << declared << " faces: refused, peak " << c.peak_mib << " MiB");
+    MESSAGE(bomb.size() << "-byte Draco stream declaring " << declared << " faces: refused, peak " << c.peak_mib
+                        << " MiB");
   }
 }
 
@@ -1410,11 +1437,13 @@ TEST_CASE("hostile EXT_meshopt_compression: counts, strides, filters and ranges 
     j["extensionsRequired"] = {"EXT_meshopt_compression"};
     Json ext = {{"buffer", 0}, {"byteLength", enc.size()}, {"byteStride", 12}, {"count", 4}, {"mode", "ATTRIBUTES"}};
     for (auto it = ext_patch.begin(); it != ext_patch.end(); ++it) ext[it.key()] = it.value();
-    j["bufferViews"] = Json::array({{{"buffer", 1}, {"byteLength", 48}, {"byteStride", 12}, {"extensions", {{"EXT_meshopt_compression", ext}}}},
-                                    {{"buffer", 0}, {"byteOffset", idx_at}, {"byteLength", 12}}});
+    j["bufferViews"] = Json::array(
+        {{{"buffer", 1}, {"byteLength", 48}, {"byteStride", 12}, {"extensions", {{"EXT_meshopt_compression", ext}}}},
+         {{"buffer", 0}, {"byteOffset", idx_at}, {"byteLength", 12}}});
     std::vector<std::uint8_t> b = make_gltf(j, bin);
     Json k = Json::parse(b.begin(), b.end());
-    k["buffers"].push_back({{"byteLength", fallback_length}, {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}});
+    k["buffers"].push_back(
+        {{"byteLength", fallback_length}, {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}});
     const std::string s = k.dump();
     return std::vector<std::uint8_t>(s.begin(), s.end());
   };

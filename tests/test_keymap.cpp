@@ -23,8 +23,8 @@ std::vector<double> reference_map(const std::string& key, std::size_t count) {
   REQUIRE(sodium_init() >= 0);
   std::string msg = std::string("map v1") + '\0' + key;
   unsigned char seed[32];
-  REQUIRE(crypto_generichash(seed, sizeof seed, reinterpret_cast<const unsigned char*>(msg.data()), msg.size(),
-                             nullptr, 0) == 0);
+  REQUIRE(crypto_generichash(seed, sizeof seed, reinterpret_cast<const unsigned char*>(msg.data()), msg.size(), nullptr,
+                             0) == 0);
   std::vector<unsigned char> ks(8 * count);
   const unsigned char nonce[8] = {};
   REQUIRE(crypto_stream_chacha20(ks.data(), ks.size(), nonce, seed) == 0);

@@ -113,8 +113,8 @@ TEST_CASE("test meshes: every mesh of the table has the categories it claims, an
     for (const auto& e : uses) once += e.second == 1, thrice += e.second >= 3;
     std::uint32_t components = 0;
     (void)wm::vertex_components(m, &components);
-    const bool on_grid = std::all_of(m.positions.begin(), m.positions.end(),
-                                     [](double x) { return x * 64.0 == std::round(x * 64.0); });
+    const bool on_grid =
+        std::all_of(m.positions.begin(), m.positions.end(), [](double x) { return x * 64.0 == std::round(x * 64.0); });
     CHECK(bool(t.categories & wmtest::kClosed) == (once == 0 && thrice == 0));
     CHECK(bool(t.categories & wmtest::kBoundary) == (once > 0));
     CHECK(bool(t.categories & wmtest::kNonManifold) == (thrice > 0));

@@ -217,7 +217,8 @@ wm::Mesh box(double a, double b, double c) {
     m.positions.push_back((i & 2 ? 0.5 : -0.5) * b);
     m.positions.push_back((i & 4 ? 0.5 : -0.5) * c);
   }
-  m.faces = {0, 2, 3, 0, 3, 1, 4, 5, 7, 4, 7, 6, 0, 1, 5, 0, 5, 4, 2, 6, 7, 2, 7, 3, 0, 4, 6, 0, 6, 2, 1, 3, 7, 1, 7, 5};
+  m.faces = {0, 2, 3, 0, 3, 1, 4, 5, 7, 4, 7, 6, 0, 1, 5, 0, 5, 4,
+             2, 6, 7, 2, 7, 3, 0, 4, 6, 0, 6, 2, 1, 3, 7, 1, 7, 5};
   return m;
 }
 
@@ -227,7 +228,8 @@ wm::Mesh prism(int n, double length) {
   const double pi = std::acos(-1.0);
   for (int e = 0; e < 2; ++e)
     for (int i = 0; i < n; ++i)
-      m.positions.insert(m.positions.end(), {(e ? 0.5 : -0.5) * length, std::cos(2 * pi * i / n), std::sin(2 * pi * i / n)});
+      m.positions.insert(m.positions.end(),
+                         {(e ? 0.5 : -0.5) * length, std::cos(2 * pi * i / n), std::sin(2 * pi * i / n)});
   m.positions.insert(m.positions.end(), {-0.5 * length, 0, 0, 0.5 * length, 0, 0});
   const auto N = std::uint32_t(n);
   for (std::uint32_t i = 0; i < N; ++i) {
@@ -265,8 +267,8 @@ double angle_to_variants(const wm::ComponentPose& a, const Eigen::Matrix3d& b) {
 }
 
 // max_i |y1[i] − P·y0[perm[i]]| minimised over the variants P of pose0's component 0.
-double distance_up_to_variants(const wm::ComponentPose& c0, const std::vector<double>& y0, const std::vector<double>& y1,
-                               const std::vector<std::uint32_t>& perm) {
+double distance_up_to_variants(const wm::ComponentPose& c0, const std::vector<double>& y0,
+                               const std::vector<double>& y1, const std::vector<std::uint32_t>& perm) {
   double best = 1e300;
   for (const auto& P : wm::frame_variants(c0)) {
     double worst = 0;
@@ -346,7 +348,8 @@ TEST_CASE("normalize: the triangle fourth moment is (A/15)·h4 and matches a qua
         double s = 0.5 * (1 + xg[i]), t = 0.5 * (1 + xg[j]);
         Eigen::Vector3d x = p + s * (q - p) + s * t * (r - q);
         double w = 0.25 * wg[i] * wg[j] * 2 * area * s;  // Jacobian 2A·s
-        for (int e = 0; e < 15; ++e) quad[std::size_t(e)] += w * x[tuple[e][0]] * x[tuple[e][1]] * x[tuple[e][2]] * x[tuple[e][3]];
+        for (int e = 0; e < 15; ++e)
+          quad[std::size_t(e)] += w * x[tuple[e][0]] * x[tuple[e][1]] * x[tuple[e][2]] * x[tuple[e][3]];
         quad_u4 += w * std::pow(v.dot(x), 4);
       }
     double u1 = v.dot(p), u2 = v.dot(q), u3 = v.dot(r), h4 = 0;

@@ -47,13 +47,17 @@ const Files& files() {
     r.dir = wmtest::temp_dir();
     r.original = wmtest::source_dir() + "/data/blob.obj";
     r.marked = r.dir + "/marked.obj";
-    auto e = wmtest::run(wmtest::tool("wm-embed") + " -q --key '" + kKey + "' '" + r.original + "' -o '" + r.marked + "'");
+    auto e =
+        wmtest::run(wmtest::tool("wm-embed") + " -q --key '" + kKey + "' '" + r.original + "' -o '" + r.marked + "'");
     REQUIRE(e.status == 0);
     const std::string chain = " chain 'simplify --ratio 0.5' 'similarity --seed 5' 'crop --fraction 0.2' ";
     r.marked_attacked = r.dir + "/marked_attacked.obj";
     r.unmarked_attacked = r.dir + "/unmarked_attacked.obj";
-    REQUIRE(wmtest::run(wmtest::tool("wm-attack") + chain + "'" + r.marked + "' -o '" + r.marked_attacked + "'").status == 0);
-    REQUIRE(wmtest::run(wmtest::tool("wm-attack") + chain + "'" + r.original + "' -o '" + r.unmarked_attacked + "'").status == 0);
+    REQUIRE(
+        wmtest::run(wmtest::tool("wm-attack") + chain + "'" + r.marked + "' -o '" + r.marked_attacked + "'").status ==
+        0);
+    REQUIRE(wmtest::run(wmtest::tool("wm-attack") + chain + "'" + r.original + "' -o '" + r.unmarked_attacked + "'")
+                .status == 0);
     wm::Stream m = stream_of_file(r.marked);
     r.level = wm::StreamDetector(m, {}).detect(kKey).level;
     REQUIRE(r.level >= 0);
@@ -92,7 +96,8 @@ TEST_CASE("reference: a re-indexed similar copy is aligned and resampled back on
   CHECK(r.resampling.vertices == m.num_vertices());
   CHECK(r.resampling.unresolved == 0);
   double worst = 0;
-  for (std::size_t i = 0; i < m.positions.size(); ++i) worst = std::max(worst, std::fabs(r.positions[i] - m.positions[i]));
+  for (std::size_t i = 0; i < m.positions.size(); ++i)
+    worst = std::max(worst, std::fabs(r.positions[i] - m.positions[i]));
   CHECK(worst < 1e-9 * diag);
 }
 
@@ -218,16 +223,20 @@ TEST_CASE("reference: the blob through simplification 50 %, a random similarity 
     const std::string det = wmtest::tool("wm-detect") + " -q --key '" + std::string(kKey) + "' ";
     auto one = wmtest::run(det + "--json --reference '" + f.marked + "' '" + f.marked_attacked + "'");
     CHECK(one.status == 0);
-    for (const char* field : {"\"detected\":true", "\"icp_iterations\":", "\"icp_residual\":", "\"resampled\":", "\"unresolved\":"})
+    for (const char* field :
+         {"\"detected\":true", "\"icp_iterations\":", "\"icp_residual\":", "\"resampled\":", "\"unresolved\":"})
       CHECK(one.out.find(field) != std::string::npos);
     // A folder of references and the report that made them.
     const std::string refs = f.dir + "/refs", found = f.dir + "/found";
-    REQUIRE(wmtest::run("mkdir -p '" + refs + "' '" + found + "' && cp '" + f.original + "' '" + f.dir + "/blob.obj'").status == 0);
-    auto e = wmtest::run(wmtest::tool("wm-embed") + " -q --json --key '" + kKey + "' '" + f.dir + "/blob.obj' --out-dir '" + refs + "'");
+    REQUIRE(wmtest::run("mkdir -p '" + refs + "' '" + found + "' && cp '" + f.original + "' '" + f.dir + "/blob.obj'")
+                .status == 0);
+    auto e = wmtest::run(wmtest::tool("wm-embed") + " -q --json --key '" + kKey + "' '" + f.dir +
+                         "/blob.obj' --out-dir '" + refs + "'");
     REQUIRE(e.status == 0);
     wmtest::write_text(f.dir + "/report.jsonl", e.out);
     REQUIRE(wmtest::run("cp '" + f.marked_attacked + "' '" + found + "/blob-copy.obj'").status == 0);
-    auto bulk = wmtest::run(det + "--reference '" + refs + "' --embed-report '" + f.dir + "/report.jsonl' '" + found + "/blob-copy.obj'");
+    auto bulk = wmtest::run(det + "--reference '" + refs + "' --embed-report '" + f.dir + "/report.jsonl' '" + found +
+                            "/blob-copy.obj'");
     CHECK(bulk.status == 0);
     CHECK(bulk.out.rfind("present", 0) == 0);
     // No reference matches this name: an input error naming the suspect.

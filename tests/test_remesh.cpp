@@ -198,7 +198,9 @@ TEST_CASE("remesh: sharp edges kept with a feature angle make the cube exact") {
       for (double side : {0.0, 1.0}) {
         bool all = true;
         for (int q = 0; q < 3; ++q)
-          all = all && std::fabs(r.mesh.positions[3 * std::size_t(r.mesh.faces[3 * f + std::size_t(q)]) + std::size_t(k)] - side) < 1e-9;
+          all = all &&
+                std::fabs(r.mesh.positions[3 * std::size_t(r.mesh.faces[3 * f + std::size_t(q)]) + std::size_t(k)] -
+                          side) < 1e-9;
         in_side = in_side || all;
       }
     crossing += !in_side;
@@ -244,7 +246,8 @@ TEST_CASE("remesh: an open surface keeps its boundary on the input boundary") {
     ++boundary;
     for (std::uint32_t v : {e.first, e.second}) {
       const double x = r.mesh.positions[3 * std::size_t(v)], y = r.mesh.positions[3 * std::size_t(v) + 1];
-      const double d = std::min({std::fabs(x - lo[0]), std::fabs(x - hi[0]), std::fabs(y - lo[1]), std::fabs(y - hi[1])});
+      const double d =
+          std::min({std::fabs(x - lo[0]), std::fabs(x - hi[0]), std::fabs(y - lo[1]), std::fabs(y - hi[1])});
       off += d > 1e-9;
     }
   }
@@ -295,7 +298,8 @@ TEST_CASE("remesh: what cannot be remeshed is passed through and reported") {
   // A good component and a non-manifold one (three faces on one edge).
   wm::Mesh in = bumpy_irregular_sphere();
   const std::uint32_t base = std::uint32_t(in.num_vertices());
-  for (double x : {5.0, 0.0, 0.0, 6.0, 0.0, 0.0, 5.5, 1.0, 0.0, 5.5, -1.0, 0.0, 5.5, 0.0, 1.0}) in.positions.push_back(x);
+  for (double x : {5.0, 0.0, 0.0, 6.0, 0.0, 0.0, 5.5, 1.0, 0.0, 5.5, -1.0, 0.0, 5.5, 0.0, 1.0})
+    in.positions.push_back(x);
   for (std::uint32_t v : {0u, 1u, 2u, 1u, 0u, 3u, 0u, 1u, 4u}) in.faces.push_back(base + v);
   wm::RemeshOptions o;
   o.levels = 2;
@@ -358,7 +362,8 @@ TEST_CASE("remesh: a single triangle is its own base") {
   check_valid(doc, r, 3);
 }
 
-TEST_CASE("wm-remesh: a real mesh remeshed then marked with defaults and detected with real detail at the marked level") {
+TEST_CASE(
+    "wm-remesh: a real mesh remeshed then marked with defaults and detected with real detail at the marked level") {
   if (!wmtest::have_shared_data()) {
     FAIL("shared data missing");
     return;
@@ -366,7 +371,8 @@ TEST_CASE("wm-remesh: a real mesh remeshed then marked with defaults and detecte
   const std::string dir = wmtest::temp_dir();
   const std::string in = wmtest::shared_data() + "/common-3d-test-models/stanford-bunny.obj";
   const std::string out = dir + "/bunny.obj", marked = dir + "/marked.obj";
-  auto r = wmtest::run(wmtest::tool("wm-remesh") + " -q --levels 5 --faces 140000 --json '" + in + "' -o '" + out + "'");
+  auto r =
+      wmtest::run(wmtest::tool("wm-remesh") + " -q --levels 5 --faces 140000 --json '" + in + "' -o '" + out + "'");
   REQUIRE_MESSAGE(r.status == 0, r.err);
   CHECK(r.out.find("\"degenerate_faces\":0,") != std::string::npos);
   r = wmtest::run(wmtest::tool("wm-analyze") + " --info '" + out + "'");
@@ -426,8 +432,8 @@ TEST_CASE("wm-remesh: exit codes and messages for bad input and stdin to stdout"
   // A two-face quad is its own base (a vertex on a boundary path keeps two faces: the one face
   // left by a collapse would span its whole side), 2·4^3 faces after the splits, read from stdin
   // and written to stdout.
-  r = wmtest::run(wmtest::tool("wm-remesh") + " -q --levels 3 < '" + dir + "/quad.obj' | " + wmtest::tool("wm-analyze") +
-                  " --info");
+  r = wmtest::run(wmtest::tool("wm-remesh") + " -q --levels 3 < '" + dir + "/quad.obj' | " +
+                  wmtest::tool("wm-analyze") + " --info");
   CHECK(r.status == 0);
   CHECK(r.out.find("J = 3 levels") != std::string::npos);
   CHECK(r.out.find("      3        81       128") != std::string::npos);

@@ -27,8 +27,8 @@ std::string tool(const std::string& name) { return std::string(WM_TOOL_DIR) + "/
 std::string temp_dir() {
   static std::atomic<int> counter{0};
   const char* base = std::getenv("TMPDIR");
-  std::string dir = std::string(base ? base : "/tmp") + "/wm-test-" + std::to_string(getpid()) + "-" +
-                    std::to_string(counter++);
+  std::string dir =
+      std::string(base ? base : "/tmp") + "/wm-test-" + std::to_string(getpid()) + "-" + std::to_string(counter++);
   std::string cmd = "rm -rf '" + dir + "' && mkdir -p '" + dir + "'";
   if (std::system(cmd.c_str()) != 0) throw std::runtime_error("cannot create " + dir);
   return dir;
@@ -37,11 +37,11 @@ std::string temp_dir() {
 wm::Mesh icosahedron() {
   const double t = (1.0 + std::sqrt(5.0)) / 2.0, s = 1.0 / std::sqrt(1.0 + t * t);
   wm::Mesh m;
-  m.positions = {-1, t, 0, 1, t, 0, -1, -t, 0, 1, -t, 0, 0, -1, t, 0, 1, t,
-                 0, -1, -t, 0, 1, -t, t, 0, -1, t, 0, 1, -t, 0, -1, -t, 0, 1};
+  m.positions = {-1, t,  0,  1, t, 0,  -1, -t, 0,  1, -t, 0, 0,  -1, t,  0,  1, t,
+                 0,  -1, -t, 0, 1, -t, t,  0,  -1, t, 0,  1, -t, 0,  -1, -t, 0, 1};
   for (double& x : m.positions) x *= s;
-  m.faces = {0, 11, 5, 0, 5,  1, 0, 1, 7, 0, 7,  10, 0, 10, 11, 1, 5, 9, 5, 11, 4,  11, 10, 2,  10, 7, 6, 7, 1, 8,
-             3, 9,  4, 3, 4,  2, 3, 2, 6, 3, 6,  8,  3, 8,  9,  4, 9, 5, 2, 4,  11, 6,  2,  10, 8,  6, 7, 9, 8, 1};
+  m.faces = {0, 11, 5, 0, 5, 1, 0, 1, 7, 0, 7, 10, 0, 10, 11, 1, 5, 9, 5, 11, 4,  11, 10, 2,  10, 7, 6, 7, 1, 8,
+             3, 9,  4, 3, 4, 2, 3, 2, 6, 3, 6, 8,  3, 8,  9,  4, 9, 5, 2, 4,  11, 6,  2,  10, 8,  6, 7, 9, 8, 1};
   return m;
 }
 
@@ -202,7 +202,6 @@ wm::Mesh lumpy_sphere(int levels) {
   }
   return m;
 }
-
 
 wm::Mesh detailed(const wm::Mesh& base, int levels, double amplitude, std::uint64_t seed) {
   wm::Mesh m = base;

@@ -14,12 +14,12 @@ namespace wmtest {
 std::string source_dir();
 std::string shared_data();
 bool have_shared_data();
-std::string tool(const std::string& name);      // full path of a built wm-* tool
-std::string temp_dir();                          // a fresh empty folder for this test
+std::string tool(const std::string& name);  // full path of a built wm-* tool
+std::string temp_dir();                     // a fresh empty folder for this test
 
 // Meshes built in code.
-wm::Mesh icosahedron();                          // 12 V, 20 F, closed, radius 1
-wm::Mesh grid_patch(int n);                      // n×n quads split in two, open, in z = 0
+wm::Mesh icosahedron();      // 12 V, 20 F, closed, radius 1
+wm::Mesh grid_patch(int n);  // n×n quads split in two, open, in z = 0
 wm::Mesh torus(int major, int minor, double R = 1.0, double r = 0.3);
 wm::Mesh subdivide_midpoint_simple(const wm::Mesh& m);  // test-only 1-to-4 split (reference)
 
@@ -28,7 +28,7 @@ struct Rng {
   std::uint64_t state;
   explicit Rng(std::uint64_t seed) : state(seed) {}
   std::uint64_t next();
-  double uniform();                              // [0, 1)
+  double uniform();  // [0, 1)
 };
 
 // Run a shell command; returns the exit status, captures stdout and stderr.

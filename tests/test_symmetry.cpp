@@ -48,7 +48,8 @@ wm::Mesh cylinder() {
   const double pi = std::acos(-1.0);
   m.positions = {0, 0, 1};
   for (double z : {1.0, 1.0 / 3, -1.0 / 3, -1.0})
-    for (int j = 0; j < 8; ++j) m.positions.insert(m.positions.end(), {0.5 * std::cos(pi * j / 4), 0.5 * std::sin(pi * j / 4), z});
+    for (int j = 0; j < 8; ++j)
+      m.positions.insert(m.positions.end(), {0.5 * std::cos(pi * j / 4), 0.5 * std::sin(pi * j / 4), z});
   m.positions.insert(m.positions.end(), {0, 0, -1});
   auto ring = [](int i, int j) { return std::uint32_t(1 + 8 * i + (j % 8)); };
   for (int j = 0; j < 8; ++j) m.faces.insert(m.faces.end(), {0, ring(0, j), ring(0, j + 1)});
@@ -105,7 +106,8 @@ TEST_CASE("symmetry: an icosphere, a torus and a cylinder are detected on the wr
     const wm::Stream file = marked_file(sh.mesh, "symmetric key", z_embed);
     const wm::StreamDetector det(file, {});
     const wm::Verdict v = det.detect("symmetric key");
-    MESSAGE(std::string(sh.name) << ": z " << z_embed << " at embedding, " << v.result.z << " on the written file, " << v.levels_tried << " tests");
+    MESSAGE(std::string(sh.name) << ": z " << z_embed << " at embedding, " << v.result.z << " on the written file, "
+                                 << v.levels_tried << " tests");
     CHECK(v.detected);
     CHECK(v.result.z > 0.9 * z_embed);  // the embedder's frame found again, not a neighbour of it
     CHECK_FALSE(det.detect("another key").detected);

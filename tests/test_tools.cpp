@@ -121,7 +121,8 @@ TEST_CASE("tools: several inputs in parallel with --out-dir, several without it 
                q(dir + "/out"));
   CHECK(r.status == 0);
   CHECK(wmtest::list_dir(dir + "/out") == std::vector<std::string>{"a.wmc", "b.wmc"});
-  r = run(tool("wm-normalize") + " " + q(dir + "/a.obj") + " " + q(dir + "/b.obj") + " --out-dir " + q(dir + "/deep/er/out"));
+  r = run(tool("wm-normalize") + " " + q(dir + "/a.obj") + " " + q(dir + "/b.obj") + " --out-dir " +
+          q(dir + "/deep/er/out"));
   CHECK(r.status == 0);
   CHECK(wmtest::list_dir(dir + "/deep/er/out") == std::vector<std::string>{"a.wmc", "b.wmc"});
   r = run(tool("wm-normalize") + " " + q(dir + "/a.obj") + " " + q(dir + "/b.obj") + " --out-dir " + q(dir + "/out"));
@@ -156,17 +157,19 @@ TEST_CASE("bad input: degenerate face") {
 }
 
 TEST_CASE("bad input: header counts larger than the data") {
-  std::string ply = "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\n"
-                    "property float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\n"
-                    "end_header\n";
+  std::string ply =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\n"
+      "property float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+      "end_header\n";
   expect_input_error("huge.ply", text(ply + std::string(64, '\0')), "");
   expect_input_error("huge.off", text("OFF\n4000000000 1 0\n0 0 0\n"), "");
 }
 
 TEST_CASE("bad input: truncated binary PLY, STL and GLB") {
-  std::string ply = "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
-                    "property float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\n"
-                    "end_header\n";
+  std::string ply =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+      "property float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+      "end_header\n";
   auto b = text(ply);
   b.resize(b.size() + 3 * 12 + 5, 0);  // the face record is cut short
   expect_input_error("cut.ply", b, "");
@@ -314,8 +317,8 @@ TEST_CASE("wm-embed in one command equals the pipe normalize | analyze | embed |
   wmtest::write_bytes(dir + "/in.glb", wm::write_mesh(m, wm::Format::glb).bytes);
   auto a = run(tool("wm-embed") + " -q --key 'my key' " + q(dir + "/in.glb") + " -o " + q(dir + "/one.glb"));
   REQUIRE(a.status == 0);
-  auto b = run(tool("wm-normalize") + " < " + q(dir + "/in.glb") + " | " + tool("wm-analyze") + " | " + tool("wm-embed") +
-               " -q --key 'my key' | " + tool("wm-synthesize") + " > " + q(dir + "/pipe.glb"));
+  auto b = run(tool("wm-normalize") + " < " + q(dir + "/in.glb") + " | " + tool("wm-analyze") + " | " +
+               tool("wm-embed") + " -q --key 'my key' | " + tool("wm-synthesize") + " > " + q(dir + "/pipe.glb"));
   REQUIRE(b.status == 0);
   CHECK(wmtest::read_bytes(dir + "/one.glb") == wmtest::read_bytes(dir + "/pipe.glb"));
   CHECK(wmtest::read_bytes(dir + "/one.glb") != wmtest::read_bytes(dir + "/in.glb"));
@@ -387,8 +390,10 @@ TEST_CASE("the bundled sample: marked, attacked (similarity, noise, smoothing), 
   std::string dir = wmtest::temp_dir();
   std::string in = wmtest::source_dir() + "/data/blob.obj";
   REQUIRE(run(tool("wm-embed") + " -q --key k " + q(in) + " -o " + q(dir + "/m.obj")).status == 0);
-  REQUIRE(run(tool("wm-attack") + " chain 'rotate --x 22 --y 11' 'scale --factor 3.5' 'noise --amplitude 0.03 --seed 7' "
-                                  "'taubin --iterations 1' " + q(dir + "/m.obj") + " -o " + q(dir + "/a.obj"))
+  REQUIRE(run(tool("wm-attack") +
+              " chain 'rotate --x 22 --y 11' 'scale --factor 3.5' 'noise --amplitude 0.03 --seed 7' "
+              "'taubin --iterations 1' " +
+              q(dir + "/m.obj") + " -o " + q(dir + "/a.obj"))
               .status == 0);
   auto yes = run(tool("wm-detect") + " --json --key k " + q(dir + "/a.obj"));
   CHECK(yes.status == 0);
@@ -442,9 +447,14 @@ std::vector<std::uint8_t> draco_glb(const wm::Mesh& m) {
             {"indices", 1},
             {"mode", 4},
             {"extensions",
-             {{"KHR_draco_mesh_compression", {{"bufferView", 0}, {"attributes", {{"POSITION", dm.attribute(id)->unique_id()}}}}}}}}}}}}},
+             {{"KHR_draco_mesh_compression",
+               {{"bufferView", 0}, {"attributes", {{"POSITION", dm.attribute(id)->unique_id()}}}}}}}}}}}}},
       {"accessors",
-       {{{"componentType", 5126}, {"count", n}, {"type", "VEC3"}, {"min", {lo[0], lo[1], lo[2]}}, {"max", {hi[0], hi[1], hi[2]}}},
+       {{{"componentType", 5126},
+         {"count", n},
+         {"type", "VEC3"},
+         {"min", {lo[0], lo[1], lo[2]}},
+         {"max", {hi[0], hi[1], hi[2]}}},
         {{"componentType", 5125}, {"count", 3 * m.num_faces()}, {"type", "SCALAR"}}}},
       {"bufferViews", {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", payload}}}},
       {"buffers", {{{"byteLength", bin.size()}}}}};
@@ -481,7 +491,9 @@ TEST_CASE("wm-analyze --info and wm-embed/wm-detect on a Draco-compressed semi-r
   CHECK(j["per_level"][0]["vertices"] == 12);
   CHECK(j["per_level"][6]["faces"] == 81920);
   // Marked through Draco (re-encoded with the input's 16-bit quantization), then detected.
-  REQUIRE(run(tool("wm-embed") + " -q --key k " + q(dir + "/blob_draco.glb") + " -o " + q(dir + "/marked.glb")).status == 0);
+  REQUIRE(
+      run(tool("wm-embed") + " -q --key k " + q(dir + "/blob_draco.glb") + " -o " + q(dir + "/marked.glb")).status ==
+      0);
   auto d = run(tool("wm-detect") + " --key k " + q(dir + "/marked.glb"));
   MESSAGE("Draco 16-bit: " << d.out);
   CHECK(d.status == 0);
@@ -493,7 +505,8 @@ TEST_CASE("a marked .wmc stream holds the marked geometry: wm-detect finds the m
   REQUIRE(run(tool("wm-embed") + " -q --key k " + q(in) + " -o " + q(dir + "/m.wmc")).status == 0);
   CHECK(run(tool("wm-detect") + " --key k " + q(dir + "/m.wmc")).status == 0);
   // Re-analysing a marked stream keeps the mark in the geometry.
-  REQUIRE(run(tool("wm-analyze") + " " + q(dir + "/m.wmc") + " | " + tool("wm-synthesize") + " > " + q(dir + "/r.obj")).status == 0);
+  REQUIRE(run(tool("wm-analyze") + " " + q(dir + "/m.wmc") + " | " + tool("wm-synthesize") + " > " + q(dir + "/r.obj"))
+              .status == 0);
   CHECK(run(tool("wm-detect") + " --key k " + q(dir + "/r.obj")).status == 0);
 }
 
@@ -514,7 +527,8 @@ TEST_CASE("several inputs: one bad input is reported, the others go on, collidin
   CHECK(count_lines(r.err) == 1);
   run("mkdir -p " + q(dir + "/a") + " " + q(dir + "/b") + " " + q(dir + "/od"));
   run("cp " + q(sample()) + " " + q(dir + "/a/x.obj") + " && cp " + q(sample()) + " " + q(dir + "/b/x.obj"));
-  auto c = run(tool("wm-normalize") + " --out-dir " + q(dir + "/od") + " " + q(dir + "/a/x.obj") + " " + q(dir + "/b/x.obj"));
+  auto c = run(tool("wm-normalize") + " --out-dir " + q(dir + "/od") + " " + q(dir + "/a/x.obj") + " " +
+               q(dir + "/b/x.obj"));
   CHECK(c.status == 2);
   CHECK(c.err.find("would both be written to") != std::string::npos);
   CHECK(wmtest::list_dir(dir + "/od").empty());
@@ -526,7 +540,8 @@ TEST_CASE("wm-embed: a mesh that mixes a semi-regular and an irregular component
   wm::Mesh spot = wm::read_document_file(shared("common-3d-test-models/spot.obj")).mesh;
   wm::Mesh both = blob;
   const std::uint32_t off = std::uint32_t(blob.num_vertices());
-  for (std::size_t i = 0; i < spot.positions.size(); ++i) both.positions.push_back(spot.positions[i] + (i % 3 == 0 ? 10.0 : 0.0));
+  for (std::size_t i = 0; i < spot.positions.size(); ++i)
+    both.positions.push_back(spot.positions[i] + (i % 3 == 0 ? 10.0 : 0.0));
   for (std::uint32_t f : spot.faces) both.faces.push_back(f + off);
   wmtest::write_bytes(dir + "/mixed.ply", wm::write_mesh(both, wm::Format::ply).bytes);
   auto e = run(tool("wm-embed") + " --json --key k " + q(dir + "/mixed.ply") + " -o " + q(dir + "/m.ply"));
@@ -559,7 +574,8 @@ TEST_CASE("wm-embed reports the z of the mark it made, and warns when the margin
   // (OBJ) shows the detector the same z to the bit.
   CHECK(js["z"].get<double>() == jd["z"].get<double>());
   // z_needed is the default detector's threshold in z: its tests are the levels × frames.
-  CHECK(js["z_needed"].get<double>() == doctest::Approx(wm::z_threshold(wm::bonferroni(1e-8, jd["tests"].get<std::size_t>()))));
+  CHECK(js["z_needed"].get<double>() ==
+        doctest::Approx(wm::z_threshold(wm::bonferroni(1e-8, jd["tests"].get<std::size_t>()))));
   // A fortieth of the default strength leaves z ≈ 3.9, under the threshold: the warning says so
   // on stderr and in the JSON, and the file is still written (the user decides).
   auto weak = run(tool("wm-embed") + " --json --gamma 0.000003 --key k " + q(blob) + " -o " + q(dir + "/weak.obj"));
@@ -598,7 +614,8 @@ std::vector<StdoutCase> stdout_cases(const std::string& mesh, const std::string&
   return {{"wm-normalize", tool("wm-normalize") + " " + q(mesh)},
           {"wm-analyze", tool("wm-analyze") + " --info " + q(mesh)},
           {"wm-embed", tool("wm-embed") + " -q --key k " + q(mesh)},
-          {"wm-synthesize", tool("wm-normalize") + " " + q(mesh) + " | " + tool("wm-analyze") + " | " + tool("wm-synthesize")},
+          {"wm-synthesize",
+           tool("wm-normalize") + " " + q(mesh) + " | " + tool("wm-analyze") + " | " + tool("wm-synthesize")},
           {"wm-detect", tool("wm-detect") + " --key k " + q(marked)},
           {"wm-attack", tool("wm-attack") + " noise --amplitude 0.01 " + q(mesh)},
           {"wm-compare", tool("wm-compare") + " --samples 1000 " + q(mesh) + " " + q(marked)}};
@@ -612,7 +629,8 @@ TEST_CASE("stdout keeps the input's kind: a mesh for a mesh (glTF as GLB), .wmc 
   REQUIRE(run(tool("wm-attack") + " -q reorder --seed 0 " + q(in) + " -o " + q(dir + "/a.ply")).status == 0);
   REQUIRE(run(tool("wm-attack") + " -q reorder --seed 0 " + q(in) + " -o " + q(dir + "/a.glb")).status == 0);
   // A .gltf with its buffer beside it: on stdout it becomes a GLB (a .gltf needs its sidecars).
-  REQUIRE(run(tool("wm-attack") + " -q reorder --seed 0 " + q(dir + "/a.glb") + " -o " + q(dir + "/a.gltf")).status == 0);
+  REQUIRE(run(tool("wm-attack") + " -q reorder --seed 0 " + q(dir + "/a.glb") + " -o " + q(dir + "/a.gltf")).status ==
+          0);
   REQUIRE(wmtest::file_exists(dir + "/a.bin"));
   struct Case {
     std::string command;
@@ -623,14 +641,17 @@ TEST_CASE("stdout keeps the input's kind: a mesh for a mesh (glTF as GLB), .wmc 
       {tool("wm-embed") + " -q --key k < " + q(dir + "/a.glb"), wm::Format::glb},
       {tool("wm-embed") + " -q --key k " + q(dir + "/a.gltf"), wm::Format::glb},
       {tool("wm-embed") + " -q --key k --format off < " + q(dir + "/a.ply"), wm::Format::off},
-      {tool("wm-normalize") + " < " + q(in) + " | " + tool("wm-analyze") + " | " + tool("wm-embed") + " -q --key k", wm::Format::wmc},
+      {tool("wm-normalize") + " < " + q(in) + " | " + tool("wm-analyze") + " | " + tool("wm-embed") + " -q --key k",
+       wm::Format::wmc},
       {tool("wm-attack") + " noise --amplitude 0.01 < " + q(dir + "/a.ply"), wm::Format::ply},
       {tool("wm-attack") + " noise --amplitude 0.01 " + q(dir + "/a.gltf"), wm::Format::glb},
       {tool("wm-attack") + " --format stl noise --amplitude 0.01 < " + q(dir + "/a.ply"), wm::Format::stl},
       {tool("wm-normalize") + " < " + q(dir + "/a.ply"), wm::Format::wmc},
       {tool("wm-normalize") + " < " + q(in) + " | " + tool("wm-analyze"), wm::Format::wmc},
-      {tool("wm-normalize") + " < " + q(dir + "/a.ply") + " | " + tool("wm-analyze") + " | " + tool("wm-synthesize"), wm::Format::ply},
-      {tool("wm-normalize") + " " + q(dir + "/a.gltf") + " | " + tool("wm-analyze") + " | " + tool("wm-synthesize"), wm::Format::glb},
+      {tool("wm-normalize") + " < " + q(dir + "/a.ply") + " | " + tool("wm-analyze") + " | " + tool("wm-synthesize"),
+       wm::Format::ply},
+      {tool("wm-normalize") + " " + q(dir + "/a.gltf") + " | " + tool("wm-analyze") + " | " + tool("wm-synthesize"),
+       wm::Format::glb},
   };
   for (const Case& c : cases) {
     CAPTURE(c.command);
@@ -657,9 +678,10 @@ TEST_CASE("the pipe embed | attack | detect says present, and absent for another
 
 namespace {
 
-const char* const kTools[] = {"wm-normalize", "wm-analyze", "wm-embed", "wm-synthesize", "wm-detect", "wm-attack", "wm-compare"};
-const char* const kAttacks[] = {"noise", "taubin", "laplacian", "quantize", "rotate", "scale", "translate", "similarity",
-                                "crop", "reorder", "subdivide", "simplify", "draco", "chain"};
+const char* const kTools[] = {"wm-normalize", "wm-analyze", "wm-embed",  "wm-synthesize",
+                              "wm-detect",    "wm-attack",  "wm-compare"};
+const char* const kAttacks[] = {"noise",      "taubin", "laplacian", "quantize",  "rotate",   "scale", "translate",
+                                "similarity", "crop",   "reorder",   "subdivide", "simplify", "draco", "chain"};
 
 std::string share(const std::string& rel) { return std::string(WM_TOOL_DIR) + "/share/" + rel; }
 
@@ -766,8 +788,9 @@ TEST_CASE("bash and zsh completions: the tools, their options, wm-attack's attac
   auto complete = [](const std::string& t, const std::string& words, int cword) {
     std::string fn = "_" + t;
     std::replace(fn.begin(), fn.end(), '-', '_');
-    return run("bash -c " + q("source " + share("bash-completion/completions/" + t) + "; COMP_WORDS=(" + words +
-                              "); COMP_CWORD=" + std::to_string(cword) + "; " + fn + "; printf \"%s\\n\" \"${COMPREPLY[@]}\""))
+    return run("bash -c " +
+               q("source " + share("bash-completion/completions/" + t) + "; COMP_WORDS=(" + words +
+                 "); COMP_CWORD=" + std::to_string(cword) + "; " + fn + "; printf \"%s\\n\" \"${COMPREPLY[@]}\""))
         .out;
   };
   std::string attacks;
@@ -853,10 +876,11 @@ TEST_CASE("special targets are written into or refused, never replaced, a replac
   CHECK(run("stat -c %a " + q(dir + "/new.obj")).out == "640\n");
   // Nothing else was left in the folder (no temporary).
   CHECK(wmtest::list_dir(dir) == std::vector<std::string>{"fifo", "folder.obj", "full", "got", "link.obj", "new.obj",
-                                                         "null", "private.obj", "target.obj"});
+                                                          "null", "private.obj", "target.obj"});
 }
 
-TEST_CASE("temporaries: removed on SIGTERM and SIGINT, named after target and tool, and a killed run's removed by the next") {
+TEST_CASE(
+    "temporaries: removed on SIGTERM and SIGINT, named after target and tool, and a killed run's removed by the next") {
   const std::string dir = wmtest::temp_dir();
   const std::string in = blob();
   // A stale temporary of a process that no longer exists, and one of a live process (this one).
@@ -867,8 +891,9 @@ TEST_CASE("temporaries: removed on SIGTERM and SIGINT, named after target and to
   wmtest::write_text(dir + "/" + live, "being written");
   wmtest::write_text(dir + "/.notes.tmp.txt", "not ours");
   REQUIRE(run(tool("wm-attack") + " reorder " + q(sample()) + " -o " + q(dir + "/other.obj")).status == 0);
-  CHECK(wmtest::list_dir(dir) == std::vector<std::string>{".m.obj.wm-embed." + std::to_string(::getpid()) + ".tmp.0000beef",
-                                                         ".notes.tmp.txt", "other.obj"});
+  CHECK(wmtest::list_dir(dir) ==
+        std::vector<std::string>{".m.obj.wm-embed." + std::to_string(::getpid()) + ".tmp.0000beef", ".notes.tmp.txt",
+                                 "other.obj"});
   run("rm -f " + q(dir + "/" + live));
   // Interrupted runs, at different moments: no temporary is left, an old output stays whole.
   REQUIRE(run(tool("wm-embed") + " -q --key k " + q(in) + " -o " + q(dir + "/m.obj")).status == 0);
@@ -892,7 +917,8 @@ TEST_CASE("temporaries: removed on SIGTERM and SIGINT, named after target and to
   (void)before;
 }
 
-TEST_CASE("text and data on stdout: a full disk, a closed stdout, a closed pipe are exit 4 with a message, in every tool") {
+TEST_CASE(
+    "text and data on stdout: a full disk, a closed stdout, a closed pipe are exit 4 with a message, in every tool") {
   const std::string dir = wmtest::temp_dir();
   const std::string mesh = dir + "/m.obj", marked = dir + "/marked.obj";
   wmtest::write_bytes(mesh, wmtest::read_bytes(blob()));
@@ -907,7 +933,8 @@ TEST_CASE("text and data on stdout: a full disk, a closed stdout, a closed pipe 
     CHECK(closed.status == 4);
     CHECK(closed.err.find(prefix + "stdout is closed") != std::string::npos);
     // The reader is gone before the tool writes (SIGPIPE is a failed write, not a silent death).
-    auto pipe = bash("{ sleep 0.5; " + c.command + "; echo $? > " + q(dir + "/status") + "; } | true; cat " + q(dir + "/status"));
+    auto pipe = bash("{ sleep 0.5; " + c.command + "; echo $? > " + q(dir + "/status") + "; } | true; cat " +
+                     q(dir + "/status"));
     CHECK(pipe.out == "4\n");
     CHECK(pipe.err.find(prefix + "write failed: the reader of the pipe has gone (Broken pipe)") != std::string::npos);
   }
@@ -931,7 +958,8 @@ TEST_CASE("keys: a key file readable by others warns, a key passed as --key-file
   run("chmod 644 " + q(dir + "/key.txt"));
   auto open = run(tool("wm-detect") + " --key-file " + q(dir + "/key.txt") + " " + q(dir + "/m.obj"));
   CHECK(open.status == 0);
-  CHECK(open.err.find("wm-detect: warning: the key file given to --key-file can be read by other users") != std::string::npos);
+  CHECK(open.err.find("wm-detect: warning: the key file given to --key-file can be read by other users") !=
+        std::string::npos);
   CHECK(run(tool("wm-detect") + " -q --key-file " + q(dir + "/key.txt") + " " + q(dir + "/m.obj")).err.empty());
   run("chmod 600 " + q(dir + "/key.txt"));
   auto priv = run(tool("wm-detect") + " --key-file " + q(dir + "/key.txt") + " " + q(dir + "/m.obj"));
@@ -962,7 +990,8 @@ TEST_CASE("an output equal to an input is refused unless --in-place, which repla
   const auto original = wmtest::read_bytes(sample());
   auto same = run(tool("wm-attack") + " noise --amplitude 0.1 " + q(dir + "/a.obj") + " -o " + q(dir + "/a.obj"));
   CHECK(same.status == 2);
-  CHECK(same.err == "wm-attack: error: " + dir + "/a.obj: is one of the inputs: give --in-place to replace it, or another output name\n");
+  CHECK(same.err == "wm-attack: error: " + dir +
+                        "/a.obj: is one of the inputs: give --in-place to replace it, or another output name\n");
   // Through another spelling of the same file.
   auto other = run("cd " + q(dir) + " && " + tool("wm-attack") + " noise --amplitude 0.1 a.obj -o ./a.obj");
   CHECK(other.status == 2);
@@ -975,7 +1004,8 @@ TEST_CASE("an output equal to an input is refused unless --in-place, which repla
   CHECK(run(tool("wm-normalize") + " " + q(dir + "/a.obj") + " --out-dir " + q(dir)).status == 0);
   CHECK(wmtest::file_exists(dir + "/a.wmc"));
   // --in-place with -o, and --in-place alone (every input, in its own format).
-  CHECK(run(tool("wm-attack") + " --in-place noise --amplitude 0.1 " + q(dir + "/a.obj") + " -o " + q(dir + "/a.obj")).status == 0);
+  CHECK(run(tool("wm-attack") + " --in-place noise --amplitude 0.1 " + q(dir + "/a.obj") + " -o " + q(dir + "/a.obj"))
+            .status == 0);
   CHECK(wmtest::read_bytes(dir + "/a.obj") != original);
   CHECK(run("stat -c %a " + q(dir + "/a.obj")).out == "600\n");
   auto alone = run(tool("wm-normalize") + " --in-place " + q(dir + "/b.obj") + " " + q(dir + "/a.wmc"));
@@ -992,7 +1022,8 @@ TEST_CASE("an output equal to an input is refused unless --in-place, which repla
 TEST_CASE("every tool: a bad input is reported, the others go on, the outputs do not depend on the thread count") {
   const std::string dir = wmtest::temp_dir();
   run("mkdir -p " + q(dir + "/in"));
-  for (const char* n : {"a", "b", "c", "d"}) wmtest::write_bytes(dir + "/in/" + n + ".obj", wmtest::read_bytes(sample()));
+  for (const char* n : {"a", "b", "c", "d"})
+    wmtest::write_bytes(dir + "/in/" + n + ".obj", wmtest::read_bytes(sample()));
   wmtest::write_text(dir + "/in/bad.obj", "v 0 0 0\nf 1 2 3\n");
   const std::string inputs = q(dir + "/in/a.obj") + " " + q(dir + "/in/bad.obj") + " " + q(dir + "/in/b.obj") + " " +
                              q(dir + "/in/c.obj") + " " + q(dir + "/in/d.obj");
@@ -1002,8 +1033,8 @@ TEST_CASE("every tool: a bad input is reported, the others go on, the outputs do
     std::vector<std::vector<std::uint8_t>> first;
     for (int threads : {1, 2, 0}) {
       const std::string out = dir + "/" + t + std::to_string(threads);
-      auto r = run(tool(t) + " --threads " + std::to_string(threads) + (std::string(t) == "wm-attack" ? " reorder" : "") +
-                   " --out-dir " + q(out) + " " + inputs);
+      auto r = run(tool(t) + " --threads " + std::to_string(threads) +
+                   (std::string(t) == "wm-attack" ? " reorder" : "") + " --out-dir " + q(out) + " " + inputs);
       CAPTURE(r.err);
       CHECK(r.status == 3);
       CHECK(count_lines(r.err) == 1);
@@ -1063,8 +1094,8 @@ TEST_CASE("--json: exactly one line per input, failures included, in input order
 TEST_CASE("on a terminal a run of several inputs ends with one summary line") {
   const std::string dir = wmtest::temp_dir();
   REQUIRE(run(tool("wm-embed") + " -q --key k " + q(blob()) + " -o " + q(dir + "/m.obj")).status == 0);
-  auto r = run("script -qec " + q(tool("wm-detect") + " --key k " + dir + "/m.obj " + blob() + " " + dir + "/none.obj") +
-               " /dev/null");
+  auto r = run("script -qec " +
+               q(tool("wm-detect") + " --key k " + dir + "/m.obj " + blob() + " " + dir + "/none.obj") + " /dev/null");
   CHECK(r.out.find("wm-detect: 3 files, 1 present, 1 absent, 1 failed, ") != std::string::npos);
   // Not on a pipe.
   auto p = run(tool("wm-detect") + " --key k " + q(dir + "/m.obj") + " " + q(blob()));
@@ -1116,7 +1147,8 @@ TEST_CASE("every tool reads and writes an OBJ whose comment lines end in a backs
   };
   const std::string k = " --key k ", o = " -o " + q(dir + "/out.obj");
   std::vector<Case> all = {
-      {"wm-normalize", t + "wm-normalize " + q(in) + " | " + t + "wm-analyze | " + t + "wm-synthesize" + o, 0, Out::same},
+      {"wm-normalize", t + "wm-normalize " + q(in) + " | " + t + "wm-analyze | " + t + "wm-synthesize" + o, 0,
+       Out::same},
       {"wm-analyze", t + "wm-analyze " + q(in) + " | " + t + "wm-synthesize" + o, 0, Out::same},
       {"wm-analyze --info", t + "wm-analyze --info " + q(in), 0, Out::none},
       {"wm-synthesize", t + "wm-analyze " + q(in) + " | " + t + "wm-synthesize" + o, 0, Out::same},
@@ -1131,8 +1163,8 @@ TEST_CASE("every tool reads and writes an OBJ whose comment lines end in a backs
   for (const char* a : {"noise --amplitude 0.01", "taubin", "laplacian", "quantize --bits 12", "rotate --x 10",
                         "scale --factor 2", "translate --by 1,2,3", "similarity --seed 2"})
     all.push_back({a, t + "wm-attack " + a + " " + q(in) + o, 0, Out::same});
-  for (const char* a : {"crop --fraction 0.2", "reorder --seed 3", "subdivide --levels 1", "simplify --ratio 0.5",
-                        "draco"})
+  for (const char* a :
+       {"crop --fraction 0.2", "reorder --seed 3", "subdivide --levels 1", "simplify --ratio 0.5", "draco"})
     all.push_back({a, t + "wm-attack " + a + " " + q(in) + o, 0, Out::mesh});
   for (const Case& c : all) {
     CAPTURE(c.what);

@@ -79,8 +79,8 @@ void check_power(const std::string& what, const wm::Mesh& m, double gamma) {
   wm::Verdict unmarked = detect(m, "owner key");
   MESSAGE(what << ": marked level " << mk.report.level << ", " << mk.report.counts.marked << " coefficients, gamma "
                << gamma << ": z = " << yes.result.z << " (T/sigma = " << yes.result.threshold / yes.result.sigma
-               << ", level " << yes.level << "), wrong key z = " << wrong.result.z << ", unmarked z = "
-               << unmarked.result.z);
+               << ", level " << yes.level << "), wrong key z = " << wrong.result.z
+               << ", unmarked z = " << unmarked.result.z);
   CHECK(yes.detected);
   CHECK(yes.level == mk.report.level);
   CHECK_FALSE(wrong.detected);
@@ -96,9 +96,10 @@ TEST_CASE("watermark: a 327k-face displaced subdivided shape, gamma 0.0004, defa
 }
 
 TEST_CASE("watermark: the semi-regular meshes of ../shared/data, gamma 0.001") {
-  for (const char* f : {"neuralsubdiv-elephant/subd2/001.obj", "neuralsubdiv-elephant/subd2/002.obj",
-                        "neuralsubdiv-elephant/subd2/003.obj", "multigrid-subdiv-remesh-bunny/random_subdiv_remesh/output_s3.obj",
-                        "multigrid-subdiv-remesh-bunny/subdiv_remesh/output_s2.obj"}) {
+  for (const char* f :
+       {"neuralsubdiv-elephant/subd2/001.obj", "neuralsubdiv-elephant/subd2/002.obj",
+        "neuralsubdiv-elephant/subd2/003.obj", "multigrid-subdiv-remesh-bunny/random_subdiv_remesh/output_s3.obj",
+        "multigrid-subdiv-remesh-bunny/subdiv_remesh/output_s2.obj"}) {
     CAPTURE(f);
     check_power(f, read_shared(f), 0.001);
   }
@@ -325,8 +326,9 @@ TEST_CASE("watermark: --levels marks several levels, the budget shared, the comb
       CHECK(detect(mk.mesh, "levels", one).result.z > 8.0);  // each marked level carries the mark
     }
     const wm::Verdict v = detect(mk.mesh, "levels", both);
-    MESSAGE(std::string(wm::to_string(split)) << ": gammas " << g0 << ", " << g1 << "; best level z " << v.result.z
-                                 << ", combined z " << v.combined.z << " (" << v.levels_tried << " tests)");
+    MESSAGE(std::string(wm::to_string(split))
+            << ": gammas " << g0 << ", " << g1 << "; best level z " << v.result.z << ", combined z " << v.combined.z
+            << " (" << v.levels_tried << " tests)");
     CHECK(v.detected);
     CHECK(v.has_combined);
     CHECK(v.levels_tried == detect(mk.mesh, "levels", each).levels_tried + 1);
@@ -355,8 +357,9 @@ TEST_CASE("watermark: the combined test of all levels is calibrated (2000 random
     std::size_t over = 0;
     const std::size_t keys = 2000;
     for (std::size_t i = 0; i < keys; ++i) over += det.detect(wm::random_key(9, i)).detected;
-    MESSAGE(std::string(wm::to_string(feature)) << ": combined test of " << det.depth() << " levels: " << over << " of " << keys
-                                   << " keys over the threshold (binomial 99 % interval [10, 32])");
+    MESSAGE(std::string(wm::to_string(feature))
+            << ": combined test of " << det.depth() << " levels: " << over << " of " << keys
+            << " keys over the threshold (binomial 99 % interval [10, 32])");
     CHECK(over >= 10);
     CHECK(over <= 32);
   }
@@ -401,7 +404,8 @@ TEST_CASE("watermark: glTF copies quantized to 9 and 8 bits are read, not refuse
     std::size_t collapsed = 0;  // vertices that share their position with another
     {
       std::vector<std::array<double, 3>> p(q.num_vertices());
-      for (std::size_t v = 0; v < p.size(); ++v) p[v] = {q.positions[3 * v], q.positions[3 * v + 1], q.positions[3 * v + 2]};
+      for (std::size_t v = 0; v < p.size(); ++v)
+        p[v] = {q.positions[3 * v], q.positions[3 * v + 1], q.positions[3 * v + 2]};
       std::sort(p.begin(), p.end());
       for (std::size_t v = 1; v < p.size(); ++v) collapsed += p[v] == p[v - 1];
     }
@@ -441,7 +445,8 @@ TEST_CASE("seam weld: copies on open rings joined, vertices whose ring the file 
     for (int v = 0; v < 4; ++v)
       for (int k = 0; k < 3; ++k) two.push_back(r == 1 && v > 0 ? -t[v][k] : t[v][k]);
   std::vector<std::uint32_t> tt;
-  for (std::uint32_t b : {0u, 4u}) tt.insert(tt.end(), {b, b + 2, b + 1, b, b + 1, b + 3, b, b + 3, b + 2, b + 1, b + 2, b + 3});
+  for (std::uint32_t b : {0u, 4u})
+    tt.insert(tt.end(), {b, b + 2, b + 1, b, b + 1, b + 3, b, b + 3, b + 2, b + 1, b + 2, b + 3});
   const wm::io::SeamWeld kept = wm::io::weld_seams(two, {0}, tt);
   CHECK(kept.positions.size() == 3 * 8);
   // Triangle soup of one tetrahedron (every element open): welded to 4 vertices; in two groups

@@ -35,16 +35,20 @@ void add_common(CLI::App& app, Common& c, const ToolInfo& info) {
     app.add_option("-o,--output", c.output, "Output file (default: stdout)");
     app.add_option("--format", c.format, "Output format (default: by the -o extension, else the tool's own rule)")
         ->check(CLI::IsMember({"obj", "ply", "off", "stl", "gltf", "glb", "wmc"}));
-    app.add_option("--out-dir", c.out_dir, "Write each result into this folder (created if missing), under the "
-                                           "input's name");
-    app.add_flag("--in-place", c.in_place, "Allow an output to replace an input (alone: each input is replaced, "
-                                           "atomically, in its own format)");
+    app.add_option("--out-dir", c.out_dir,
+                   "Write each result into this folder (created if missing), under the "
+                   "input's name");
+    app.add_flag("--in-place", c.in_place,
+                 "Allow an output to replace an input (alone: each input is replaced, "
+                 "atomically, in its own format)");
   }
-  app.add_option("--resource-root", c.resource_root, "A glTF's buffers and images may be read from this folder "
+  app.add_option("--resource-root", c.resource_root,
+                 "A glTF's buffers and images may be read from this folder "
                  "(and below) only; default: the glTF's own folder")
       ->check(CLI::ExistingDirectory);
-  app.add_flag("--json", c.json, "Machine-readable results on stdout: one JSON object per input, one line each "
-                                 "(a last {\"summary\":…} line after several inputs)");
+  app.add_flag("--json", c.json,
+               "Machine-readable results on stdout: one JSON object per input, one line each "
+               "(a last {\"summary\":…} line after several inputs)");
   app.add_flag("-v,--verbose", c.verbose, "More messages on stderr");
   app.add_flag("-q,--quiet", c.quiet, "No warnings on stderr");
   app.add_option("--threads", c.threads, "Worker threads (0 = all cores); results do not depend on it")
@@ -73,7 +77,7 @@ int answer_success(CLI::App& app, const CLI::ParseError& e) {
 
 // --generate man|bash|zsh: the documentation generated from the same source as --help.
 int generate(const ToolInfo& info, const CLI::App& app, const std::string& what) {
-  std::string text = what == "man" ? detail::man_page(info, app)
+  std::string text = what == "man"    ? detail::man_page(info, app)
                      : what == "bash" ? detail::bash_completion(info, app)
                                       : detail::zsh_completion(info, app);
   print_stdout(text);
@@ -129,7 +133,8 @@ int run(const ToolInfo& info, CLI::App& app, int argc, char** argv, const Common
   return guarded([&] {
     wm::ThreadLimit limit(common.threads);
     int code = body();
-    if (std::fflush(stdout) != 0) throw wm::OutputError("<stdout>", "", std::string("write failed: ") + std::strerror(errno));
+    if (std::fflush(stdout) != 0)
+      throw wm::OutputError("<stdout>", "", std::string("write failed: ") + std::strerror(errno));
     return code;
   });
 }
@@ -221,7 +226,8 @@ namespace {
 std::string key_from_file(const std::string& path) {
   // The file's name is never repeated: a key typed here by mistake must not reach a log.
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) throw wm::UsageError(std::string("cannot read the file given to --key-file (") + std::strerror(errno) + ")");
+  if (fd < 0)
+    throw wm::UsageError(std::string("cannot read the file given to --key-file (") + std::strerror(errno) + ")");
   std::string text;
   char buf[4096];
   for (;;) {  // the first line is the key: 64 KiB are plenty

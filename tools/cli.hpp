@@ -48,19 +48,19 @@ struct ToolInfo {
   std::string summary;      // one line (the man page's NAME)
   std::string description;  // the paragraph at the top of --help
   std::vector<Example> examples;
-  bool uses_key = false;    // reads --key / --key-file / WM_KEY
-  bool writes = true;       // writes files: has -o, --out-dir, --format and --in-place
+  bool uses_key = false;            // reads --key / --key-file / WM_KEY
+  bool writes = true;               // writes files: has -o, --out-dir, --format and --in-place
   std::string counted = "written";  // the summary's word for an input that succeeded ("marked")
-  std::string exit_one;     // the meaning of exit code 1, when the tool uses it
+  std::string exit_one;             // the meaning of exit code 1, when the tool uses it
 };
 
 struct Common {
-  std::vector<std::string> inputs;   // empty = stdin
-  std::string output;                // -o; empty = stdout (or --out-dir)
-  std::string format;                // --format
-  std::string out_dir;               // --out-dir
+  std::vector<std::string> inputs;  // empty = stdin
+  std::string output;               // -o; empty = stdout (or --out-dir)
+  std::string format;               // --format
+  std::string out_dir;              // --out-dir
   bool json = false, verbose = false, quiet = false, in_place = false;
-  std::string resource_root;         // --resource-root; empty = the folder of each glTF
+  std::string resource_root;  // --resource-root; empty = the folder of each glTF
   int threads = 0;
 };
 
@@ -83,39 +83,39 @@ void alert(const std::string& message);  // "wm-TOOL: warning: MESSAGE", even wi
 void note(const std::string& message);   // "wm-TOOL: MESSAGE", unless --quiet
 void info(const std::string& message);   // "wm-TOOL: MESSAGE", only with --verbose
 
-std::string display_name(const std::string& path);   // "<stdin>" for "-"
-std::string dir_of(const std::string& path);          // "." when there is no slash
+std::string display_name(const std::string& path);  // "<stdin>" for "-"
+std::string dir_of(const std::string& path);        // "." when there is no slash
 std::string base_name(const std::string& path);
-std::string stem(const std::string& path);            // base name without its last extension
+std::string stem(const std::string& path);  // base name without its last extension
 
 // ---- the per-input loop -------------------------------------------------------------------
 
 struct Input {
   std::size_t index = 0;
-  std::string path;   // "-" for stdin
-  std::string name;   // for messages: the path, or "<stdin>"
+  std::string path;  // "-" for stdin
+  std::string name;  // for messages: the path, or "<stdin>"
 };
 
 // What one input produced, printed by the loop in input order.
 struct Result {
-  std::string text;        // the report on stdout without --json (may be empty)
-  std::string json;        // with --json: one JSON object (no newline); see json_head()
-  bool counted = true;     // counts as the tool's `counted` word in the summary
-  int code = kOk;          // kAbsent for wm-detect's verdict; errors are thrown instead
+  std::string text;     // the report on stdout without --json (may be empty)
+  std::string json;     // with --json: one JSON object (no newline); see json_head()
+  bool counted = true;  // counts as the tool's `counted` word in the summary
+  int code = kOk;       // kAbsent for wm-detect's verdict; errors are thrown instead
 };
 
 // Where a result goes and in which format.
 struct Destination {
-  std::string path;   // "-" = stdout
+  std::string path;  // "-" = stdout
   wm::Format format = wm::Format::unknown;
 };
 
 // How the tool picks its output format when neither -o's extension nor --format decides.
 enum class Natural {
-  none,       // this run writes no file (a report on stdout): -o, --out-dir, --in-place refused
-  stream,     // always .wmc (wm-normalize, wm-analyze)
-  same,       // the input's own format: a mesh for a mesh, .wmc for a .wmc (wm-embed, wm-attack)
-  source,     // a mesh in the format of the stream's source document (wm-synthesize)
+  none,    // this run writes no file (a report on stdout): -o, --out-dir, --in-place refused
+  stream,  // always .wmc (wm-normalize, wm-analyze)
+  same,    // the input's own format: a mesh for a mesh, .wmc for a .wmc (wm-embed, wm-attack)
+  source,  // a mesh in the format of the stream's source document (wm-synthesize)
 };
 
 class Session {

@@ -58,8 +58,10 @@ void man_options(std::ostringstream& m, const CLI::App& app) {
   for (const CLI::Option* o : visible_options(app)) {
     m << ".TP\n";
     bool first = true;
-    for (const std::string& s : o->get_snames()) m << (first ? "" : ", ") << "\\fB\\-" << roff(s) << "\\fR", first = false;
-    for (const std::string& l : o->get_lnames()) m << (first ? "" : ", ") << "\\fB\\-\\-" << roff(l) << "\\fR", first = false;
+    for (const std::string& s : o->get_snames())
+      m << (first ? "" : ", ") << "\\fB\\-" << roff(s) << "\\fR", first = false;
+    for (const std::string& l : o->get_lnames())
+      m << (first ? "" : ", ") << "\\fB\\-\\-" << roff(l) << "\\fR", first = false;
     if (!is_flag(*o)) m << " \\fI" << roff(o->get_type_name()) << "\\fR";
     m << "\n" << roff(o->get_description());
     if (!is_flag(*o) && !o->get_default_str().empty()) m << " (default: " << roff(o->get_default_str()) << ")";
@@ -72,9 +74,12 @@ std::string upper(std::string s) {
   return s;
 }
 
-const char* const kExitCodes[] = {"success", "", "usage error: unknown option, value out of range, conflicting options",
+const char* const kExitCodes[] = {"success",
+                                  "",
+                                  "usage error: unknown option, value out of range, conflicting options",
                                   "bad input: unreadable, malformed, or not what the tool needs",
-                                  "an output cannot be written (also a full disk or a closed stdout)", "internal error"};
+                                  "an output cannot be written (also a full disk or a closed stdout)",
+                                  "internal error"};
 
 // Edits (insert, delete, substitute, swap two neighbours) that turn a into b.
 std::size_t edit_distance(const std::string& a, const std::string& b) {
@@ -84,7 +89,8 @@ std::size_t edit_distance(const std::string& a, const std::string& b) {
   for (std::size_t i = 1; i <= a.size(); ++i)
     for (std::size_t j = 1; j <= b.size(); ++j) {
       d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1])
+        d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
     }
   return d[a.size()][b.size()];
 }
@@ -135,11 +141,13 @@ std::string detail::help_footer(const ToolInfo& info) {
 std::string detail::man_page(const ToolInfo& info, const CLI::App& app) {
   std::ostringstream m;
   m << ".TH " << upper(info.name) << " 1 \"\" \"wm " WM_VERSION "\" \"User Commands\"\n"
-    << ".SH NAME\n" << roff(info.name) << " \\- " << roff(info.summary) << "\n"
+    << ".SH NAME\n"
+    << roff(info.name) << " \\- " << roff(info.summary) << "\n"
     << ".SH SYNOPSIS\n.B " << roff(info.name) << "\n"
     << (subcommands(app).empty() ? "" : "\\fICOMMAND\\fR [\\fICOMMAND OPTIONS\\fR] ")
     << "[\\fIOPTIONS\\fR] [\\fIINPUT\\fR...]\n"
-    << ".SH DESCRIPTION\n" << roff(info.description) << "\n.SH OPTIONS\n";
+    << ".SH DESCRIPTION\n"
+    << roff(info.description) << "\n.SH OPTIONS\n";
   man_options(m, app);
   if (!subcommands(app).empty()) {
     m << ".SH COMMANDS\n";
@@ -159,11 +167,11 @@ std::string detail::man_page(const ToolInfo& info, const CLI::App& app) {
   if (info.uses_key)
     m << ".TP\n.B WM_KEY\nThe key, when neither \\fB\\-\\-key\\fR nor \\fB\\-\\-key\\-file\\fR is given. Prefer it or "
          "\\fB\\-\\-key\\-file\\fR to \\fB\\-\\-key\\fR, whose value every user of the machine can see in \\fBps\\fR(1).\n";
-  else
-    m << "No environment variable is read.\n";
+  else m << "No environment variable is read.\n";
   m << ".SH SEE ALSO\n";
   bool first = true;
-  for (const char* t : {"wm-normalize", "wm-analyze", "wm-embed", "wm-synthesize", "wm-detect", "wm-attack", "wm-compare"})
+  for (const char* t :
+       {"wm-normalize", "wm-analyze", "wm-embed", "wm-synthesize", "wm-detect", "wm-attack", "wm-compare"})
     if (info.name != t) m << (first ? "" : ",\n") << "\\fB" << roff(t) << "\\fR(1)", first = false;
   m << "\n";
   return m.str();
@@ -236,7 +244,8 @@ std::string detail::bash_completion(const ToolInfo& info, const CLI::App& app) {
   b << "  esac\n  local opts=\"" << long_names(app) << "\"\n";
   if (!subs.empty()) {
     b << "  case $sub in\n";
-    for (const CLI::App* s : subcommands(app)) b << "    " << s->get_name() << ") opts=\"$opts " << long_names(*s) << "\" ;;\n";
+    for (const CLI::App* s : subcommands(app))
+      b << "    " << s->get_name() << ") opts=\"$opts " << long_names(*s) << "\" ;;\n";
     b << "  esac\n";
   }
   b << "  if [[ $cur == -* ]]; then COMPREPLY=($(compgen -W \"$opts\" -- \"$cur\")); return; fi\n";

@@ -18,12 +18,12 @@ namespace wmcli::detail {
 struct RunState {
   std::string tool = "wm";
   bool quiet = false, verbose = false, in_place = false;
-  std::string resource_root;         // --resource-root: where a glTF's external files may be read
+  std::string resource_root;  // --resource-root: where a glTF's external files may be read
   // (device, inode) of every input file: an output that is one of them is refused unless
   // --in-place.
   std::vector<std::pair<dev_t, ino_t>> inputs;
-  std::mutex mutex;                  // guards `claimed` and the sidecar records
-  std::set<std::string> claimed;     // main outputs written in this run
+  std::mutex mutex;               // guards `claimed` and the sidecar records
+  std::set<std::string> claimed;  // main outputs written in this run
 };
 RunState& state();
 

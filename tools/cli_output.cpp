@@ -209,7 +209,9 @@ void claim_sidecar(const std::string& target, const std::vector<std::uint8_t>& b
   auto it = written.find(target);
   if (it != written.end()) {
     if (it->second != bytes)
-      throw wm::OutputError(target, "", "another output of this run writes a different file under this name; write .glb or use separate folders");
+      throw wm::OutputError(
+          target, "",
+          "another output of this run writes a different file under this name; write .glb or use separate folders");
     return;
   }
   struct stat st;
@@ -220,7 +222,9 @@ void claim_sidecar(const std::string& target, const std::vector<std::uint8_t>& b
     } catch (const wm::InputError&) {
     }
     if (old != bytes)
-      throw wm::OutputError(target, "", "exists with other content and would be replaced by this .gltf's sidecar; write .glb or another folder");
+      throw wm::OutputError(
+          target, "",
+          "exists with other content and would be replaced by this .gltf's sidecar; write .glb or another folder");
   }
   written.emplace(target, bytes);
 }
@@ -330,7 +334,8 @@ bool is_binary(const std::vector<std::uint8_t>& b) {
 
 void write_stdout(const wm::Output& out) {
   if (!out.sidecars.empty())
-    throw wm::UsageError("this .gltf output references sidecar files: give it a file name with -o, or use --format glb");
+    throw wm::UsageError(
+        "this .gltf output references sidecar files: give it a file name with -o, or use --format glb");
   if (::isatty(STDOUT_FILENO) && is_binary(out.bytes))
     throw wm::UsageError("refusing to write binary data to a terminal: use -o FILE or a pipe");
   print_stdout(std::string(out.bytes.begin(), out.bytes.end()));
@@ -347,7 +352,8 @@ void write_output(const std::string& path, const wm::Output& out) {
   const Target main = inspect_target(path, &st);
   if (main == Target::write_into) {
     if (!out.sidecars.empty())
-      throw wm::OutputError(path, "", "is not a regular file, and this .gltf needs sidecar files beside it: write .glb");
+      throw wm::OutputError(path, "",
+                            "is not a regular file, and this .gltf needs sidecar files beside it: write .glb");
     return write_into(path, out.bytes);
   }
   // 1. Every file complete under a temporary name, with the mode of the file it replaces.
@@ -383,7 +389,7 @@ void print_stdout(const std::string& text) {
   if (std::fwrite(text.data(), 1, text.size(), stdout) != text.size() || std::fflush(stdout) != 0) {
     const int err = errno;
     std::clearerr(stdout);
-    const std::string why = err == EBADF ? "stdout is closed"
+    const std::string why = err == EBADF   ? "stdout is closed"
                             : err == EPIPE ? "write failed: the reader of the pipe has gone (Broken pipe)"
                                            : std::string("write failed: ") + std::strerror(err);
     throw wm::OutputError("<stdout>", "", why);

@@ -55,8 +55,12 @@ struct Session::Console {
   };
 
   Console(const ToolInfo& info, const Common& common, std::size_t total)
-      : info_(info), json_(common.json), total_(total), done_(total),
-        bar_(total > 1 && !common.quiet && ::isatty(STDERR_FILENO)), start_(std::chrono::steady_clock::now()) {}
+      : info_(info),
+        json_(common.json),
+        total_(total),
+        done_(total),
+        bar_(total > 1 && !common.quiet && ::isatty(STDERR_FILENO)),
+        start_(std::chrono::steady_clock::now()) {}
 
   static void emit(void* self, const std::string& line) { static_cast<Console*>(self)->message(line); }
 
@@ -183,8 +187,7 @@ void check_options(const Common& c, std::size_t count) {
   if (count > 1 && !c.output.empty() && c.output != "-") throw wm::UsageError("several inputs need --out-dir, not -o");
   const bool to_files = !c.out_dir.empty() || (!c.output.empty() && c.output != "-") || c.in_place;
   if (count > 1 && !to_files) throw wm::UsageError("several inputs need --out-dir (or --in-place)");
-  if (c.json && !to_files)
-    throw wm::UsageError("--json prints on stdout: write the result with -o or --out-dir");
+  if (c.json && !to_files) throw wm::UsageError("--json prints on stdout: write the result with -o or --out-dir");
 }
 
 }  // namespace
@@ -211,12 +214,15 @@ Session::Session(const ToolInfo& info, const Common& common, Natural natural)
   std::map<std::string, std::string> seen;
   for (std::size_t i = 0; i < inputs_.size(); ++i) {
     const wm::Format own = guessed_format(inputs_[i]);
-    const wm::Format nat = natural == Natural::stream ? wm::Format::wmc : natural == Natural::same ? own : wm::Format::unknown;
+    const wm::Format nat = natural == Natural::stream ? wm::Format::wmc
+                           : natural == Natural::same ? own
+                                                      : wm::Format::unknown;
     Destination d = destination(Input{i, inputs_[i], display_name(inputs_[i])}, nat, own);
     if (d.path == "-") continue;
     if (d.format == wm::Format::unknown) d.path = dir_of(d.path) + "/" + stem(d.path) + ".*";
     auto [it, fresh] = seen.emplace(d.path, inputs_[i]);
-    if (!fresh) throw wm::UsageError("inputs " + it->second + " and " + inputs_[i] + " would both be written to " + d.path);
+    if (!fresh)
+      throw wm::UsageError("inputs " + it->second + " and " + inputs_[i] + " would both be written to " + d.path);
     struct stat s {};
     if (!common.in_place && ::stat(d.path.c_str(), &s) == 0 && same_file(s, st.inputs))
       throw wm::UsageError(d.path + ": is one of the inputs: give --in-place to replace it, or another output name");
@@ -250,9 +256,11 @@ Destination Session::destination(const Input& in, wm::Format natural, wm::Format
   if (d.path.empty()) {  // --out-dir: the input's name, or its stem with the format's extension
     std::string dir = c.out_dir;
     while (dir.size() > 1 && dir.back() == '/') dir.pop_back();
-    const bool keep = in.path != "-" && d.format != wm::Format::unknown && wm::format_from_extension(in.path) == d.format;
+    const bool keep =
+        in.path != "-" && d.format != wm::Format::unknown && wm::format_from_extension(in.path) == d.format;
     const std::string name = in.path == "-" ? "stdin" : keep ? base_name(in.path) : stem(in.path);
-    d.path = dir + "/" + name + (keep || d.format == wm::Format::unknown ? "" : std::string(".") + wm::format_name(d.format));
+    d.path = dir + "/" + name +
+             (keep || d.format == wm::Format::unknown ? "" : std::string(".") + wm::format_name(d.format));
   }
   return d;
 }

@@ -71,14 +71,18 @@ std::string info_text(const std::string& file, const wm::Stream& s) {
   char line[160];
   for (const LevelRow& r : level_table(s)) {
     std::snprintf(line, sizeof line, "  %5d  %8zu  %8zu  %12zu  %8.4f  %9zu%s\n", r.level, r.vertices, r.faces,
-                  r.coefficients, r.coverage, r.ambiguous, r.level == 0 ? "   (base)" : r.level == h.depth() ? "   (input)" : "");
+                  r.coefficients, r.coverage, r.ambiguous,
+                  r.level == 0           ? "   (base)"
+                  : r.level == h.depth() ? "   (input)"
+                                         : "");
     o << line;
   }
   for (std::size_t l = 0; l < h.reports.size(); ++l)
     for (const auto& c : h.reports[l].components)
       if (c.candidates > 1 || !c.kept)
         o << "  level " << l << ", component " << c.component << ": " << c.candidates << " valid labeling"
-          << (c.candidates == 1 ? "" : "s") << (c.kept ? ", candidate " + std::to_string(c.chosen) + " used" : ", left out")
+          << (c.candidates == 1 ? "" : "s")
+          << (c.kept ? ", candidate " + std::to_string(c.chosen) + " used" : ", left out")
           << (c.note.empty() ? "" : " (" + c.note + ")") << "\n";
   o << "  below the base: " << h.stop_reason << "\n";
   return o.str();
@@ -97,7 +101,8 @@ wmcli::Result analyze_one(const wmcli::Session& session, const wmcli::Input& in,
   }
   wmcli::info(in.name + ": " + std::to_string(s.hierarchy->depth()) + " levels");
   const wmcli::Destination dest = session.destination(in, wm::Format::wmc, wm::Format::wmc);
-  if (dest.format != wm::Format::wmc) throw wm::UsageError("wm-analyze writes .wmc streams (use wm-synthesize for meshes)");
+  if (dest.format != wm::Format::wmc)
+    throw wm::UsageError("wm-analyze writes .wmc streams (use wm-synthesize for meshes)");
   wmcli::write_output(dest.path, wm::write_wmc(s));
   return r;
 }
@@ -111,10 +116,12 @@ int main(int argc, char** argv) {
   bool info = false;
   wmcli::add_common(app, common, kInfo);
   app.add_option("--levels", options.max_levels, "Recover at most this many levels")->check(CLI::Range(1, 64));
-  app.add_flag("--relaxed", options.relaxed, "Accept cropped or damaged meshes: keep every coefficient whose odd vertex "
-                                             "and parents survive, and report the coverage per level");
-  app.add_flag("--info", info, "Print levels, vertex, face and coefficient counts, coverage and ambiguities instead "
-                               "of writing a stream");
+  app.add_flag("--relaxed", options.relaxed,
+               "Accept cropped or damaged meshes: keep every coefficient whose odd vertex "
+               "and parents survive, and report the coverage per level");
+  app.add_flag("--info", info,
+               "Print levels, vertex, face and coefficient counts, coverage and ambiguities instead "
+               "of writing a stream");
 
   return wmcli::run(kInfo, app, argc, argv, common, [&]() {
     if (!info && common.json) throw wm::UsageError("--json goes with --info");

@@ -38,9 +38,8 @@ const wmcli::ToolInfo kInfo{
     "attacked",
     ""};
 
-const char* const kAttacks[] = {"noise",     "taubin",     "laplacian", "quantize", "rotate",
-                                "scale",     "translate",  "similarity", "crop",    "reorder",
-                                "subdivide", "simplify", "draco"};
+const char* const kAttacks[] = {"noise",      "taubin", "laplacian", "quantize",  "rotate",   "scale", "translate",
+                                "similarity", "crop",   "reorder",   "subdivide", "simplify", "draco"};
 
 // One step: an attack that moves positions, or one that changes the topology.
 using Step = std::variant<wm::Attack, wm::TopologyAttack>;
@@ -77,7 +76,8 @@ struct Params {
 
 // Defines the attack subcommands on `app` (the tool itself, or the parser of one chain step).
 void define_attacks(CLI::App& app, Params& p) {
-  p.seed_option = app.add_option("--seed", p.seed, "Seed of the random attacks (noise, similarity, reorder); default 0");
+  p.seed_option =
+      app.add_option("--seed", p.seed, "Seed of the random attacks (noise, similarity, reorder); default 0");
   auto sub = [&](const char* name, const char* help) {
     CLI::App* s = app.add_subcommand(name, help);
     s->fallthrough();  // -o, --seed, INPUT… belong to the tool
@@ -295,7 +295,8 @@ std::vector<wm::AttackReport> apply_steps(const std::vector<Step>& steps, wm::Do
   return reports;
 }
 
-wmcli::Result attack_one(const wmcli::Session& session, const wmcli::Input& in, const std::vector<Step>& steps, bool json) {
+wmcli::Result attack_one(const wmcli::Session& session, const wmcli::Input& in, const std::vector<Step>& steps,
+                         bool json) {
   // 1. Read the mesh document.
   wm::Document doc = wmcli::read_mesh_document(
       in.path, "wm-attack reads OBJ, PLY, OFF, STL or glTF (write the mesh with wm-synthesize first)");

@@ -58,8 +58,7 @@ std::string result_text(const std::string& a, const std::string& b, const wm::Co
   s << "A: " << a << "\nB: " << b << "\n";
   if (r.same_connectivity)
     s << "displacement (same connectivity): max " << r.max << "  mean " << r.mean << "  rms " << r.rms << "\n";
-  else
-    s << "displacement: not defined (the connectivity differs)\n";
+  else s << "displacement: not defined (the connectivity differs)\n";
   s << "surface distance A->B: max " << r.a_to_b.max << "  mean " << r.a_to_b.mean << "  rms " << r.a_to_b.rms << "\n"
     << "surface distance B->A: max " << r.b_to_a.max << "  mean " << r.b_to_a.mean << "  rms " << r.b_to_a.rms << "\n"
     << "hausdorff " << r.hausdorff << "  mean " << r.mean_distance << "  rms " << r.rms_distance << "\n"
@@ -92,7 +91,8 @@ int main(int argc, char** argv) {
     wm::Mesh b = read_mesh(common.inputs[1]);
     wm::Comparison r = wm::compare_meshes(a, b, options, na, nb);
     if (!heatmap.empty()) wmcli::write_output(heatmap, wm::heatmap_ply(a, r.vertex_values));
-    if (heatmap != "-") wmcli::print_stdout(common.json ? result_json(na, nb, r, options) + "\n" : result_text(na, nb, r));
+    if (heatmap != "-")
+      wmcli::print_stdout(common.json ? result_json(na, nb, r, options) + "\n" : result_text(na, nb, r));
     return int(wmcli::kOk);
   });
 }

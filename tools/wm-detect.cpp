@@ -110,7 +110,8 @@ public:
         const std::string cs = fs::path(c).stem().string();
         if (stem.compare(0, cs.size(), cs) == 0 && cs.size() > fs::path(best).stem().string().size()) best = c;
       }
-      if (best.empty()) throw wm::InputError(wmcli::display_name(path), "", "no reference in " + ref_ + " matches its name");
+      if (best.empty())
+        throw wm::InputError(wmcli::display_name(path), "", "no reference in " + ref_ + " matches its name");
       file = (fs::path(ref_) / best).string();
     }
     std::shared_ptr<Slot> slot;
@@ -142,18 +143,17 @@ private:
 std::string reference_json(const wm::Reference& ref, const wm::ReferenceResult& r) {
   std::ostringstream o;
   o << ",\"reference\":" << wmcli::json_string(ref.name()) << ",\"icp_iterations\":" << r.alignment.iterations
-    << ",\"icp_residual\":" << wmcli::json_number(r.alignment.residual) << ",\"icp_scale\":"
-    << wmcli::json_number(r.alignment.scale) << ",\"resampled\":" << wmcli::json_number(r.resampling.share())
-    << ",\"unresolved\":" << r.resampling.unresolved;
+    << ",\"icp_residual\":" << wmcli::json_number(r.alignment.residual)
+    << ",\"icp_scale\":" << wmcli::json_number(r.alignment.scale)
+    << ",\"resampled\":" << wmcli::json_number(r.resampling.share()) << ",\"unresolved\":" << r.resampling.unresolved;
   return o.str();
 }
 std::string reference_text(const wm::ReferenceResult& r) {
   char line[128];
-  std::snprintf(line, sizeof line, "icp=%d residual=%.3g resampled=%.4f  ", r.alignment.iterations, r.alignment.residual,
-                r.resampling.share());
+  std::snprintf(line, sizeof line, "icp=%d residual=%.3g resampled=%.4f  ", r.alignment.iterations,
+                r.alignment.residual, r.resampling.share());
   return line;
 }
-
 
 // The keys of --keys FILE: one per line, empty lines skipped.
 std::vector<std::string> read_key_list(const std::string& path) {
@@ -175,8 +175,9 @@ std::vector<std::string> read_key_list(const std::string& path) {
 }
 
 // --keys / --random-keys: the fraction of keys over the threshold.
-wmcli::Result scan_keys(const wm::StreamDetector& det, const std::string& name, const std::vector<std::string>& key_list,
-                        const Options& opt, bool json, const std::string& ref_json, const std::string& ref_text) {
+wmcli::Result scan_keys(const wm::StreamDetector& det, const std::string& name,
+                        const std::vector<std::string>& key_list, const Options& opt, bool json,
+                        const std::string& ref_json, const std::string& ref_text) {
   const std::size_t count = key_list.empty() ? opt.random_keys : key_list.size();
   std::vector<char> over(count, 0);
   wm::parallel_each(count, [&](std::size_t k) {
@@ -197,8 +198,8 @@ wmcli::Result scan_keys(const wm::StreamDetector& det, const std::string& name, 
     r.json = o.str();
   } else {
     char line[256];
-    std::snprintf(line, sizeof line, "keys %zu  over threshold %zu  rate %.6g  (P_f %g, %s threshold, %zu test%s)  ", count,
-                  n_over, rate, opt.detect.detect.p_false, mode, det.tests(), det.tests() == 1 ? "" : "s");
+    std::snprintf(line, sizeof line, "keys %zu  over threshold %zu  rate %.6g  (P_f %g, %s threshold, %zu test%s)  ",
+                  count, n_over, rate, opt.detect.detect.p_false, mode, det.tests(), det.tests() == 1 ? "" : "s");
     r.text = line + ref_text + name;
   }
   return r;
@@ -219,8 +220,9 @@ wmcli::Result verdict(const wm::StreamDetector& det, const std::string& name, co
       << ",\"z\":" << wmcli::json_number(d.z) << ",\"n\":" << d.n << ",\"cells\":" << d.cells
       << ",\"level\":" << (v.level < 0 ? "null" : std::to_string(v.level)) << ",\"tests\":" << v.levels_tried
       << ",\"pf\":" << wmcli::json_number(opt.detect.detect.p_false) << ",\"threshold_mode\":\""
-      << wm::to_string(opt.detect.detect.threshold) << "\",\"feature\":\"" << opt.feature << "\",\"z_combined\":"
-      << (v.has_combined ? wmcli::json_number(v.combined.z) : std::string("null")) << ref_json << "}";
+      << wm::to_string(opt.detect.detect.threshold) << "\",\"feature\":\"" << opt.feature
+      << "\",\"z_combined\":" << (v.has_combined ? wmcli::json_number(v.combined.z) : std::string("null")) << ref_json
+      << "}";
     r.json = o.str();
   } else {
     char line[256];
@@ -239,34 +241,45 @@ wmcli::Result verdict(const wm::StreamDetector& det, const std::string& name, co
 
 void add_options(CLI::App& app, Options& opt) {
   wmcli::add_key_options(app, opt.keys);
-  opt.level_option = app.add_option("--level", opt.level, "Read only W^l (0 = coarsest, -1 = finest); default: every "
-                                                          "level, with P_f divided by their number")
+  opt.level_option = app.add_option("--level", opt.level,
+                                    "Read only W^l (0 = coarsest, -1 = finest); default: every "
+                                    "level, with P_f divided by their number")
                          ->default_str("all");
-  app.add_option("--pf", opt.detect.detect.p_false, "Target false-alarm probability")->check(CLI::Range(1e-300, 0.4999));
-  app.add_option("--threshold", opt.threshold, "exact (cells shared by several coefficients accounted for) or paper (eq. 19)")
+  app.add_option("--pf", opt.detect.detect.p_false, "Target false-alarm probability")
+      ->check(CLI::Range(1e-300, 0.4999));
+  app.add_option("--threshold", opt.threshold,
+                 "exact (cells shared by several coefficients accounted for) or paper (eq. 19)")
       ->check(CLI::IsMember({"exact", "paper"}));
-  app.add_option("--feature", opt.feature, "Feature correlated with the map: residual (modulus minus the mean of its 8 "
+  app.add_option("--feature", opt.feature,
+                 "Feature correlated with the map: residual (modulus minus the mean of its 8 "
                  "nearest in other cells) or modulus (the paper's |w|)")
       ->check(CLI::IsMember({"residual", "modulus"}))
       ->capture_default_str();
-  app.add_option("--level-test", opt.level_test, "Without --level: each (one test per level, Bonferroni), combined (one "
+  app.add_option("--level-test", opt.level_test,
+                 "Without --level: each (one test per level, Bonferroni), combined (one "
                  "test of all levels) or both")
       ->check(CLI::IsMember({"each", "combined", "both"}))
       ->capture_default_str();
-  app.add_flag("--no-normalize", opt.no_normalize, "Detect in the file's own coordinates (the paper's cropping experiment, §6.3.4)");
+  app.add_flag("--no-normalize", opt.no_normalize,
+               "Detect in the file's own coordinates (the paper's cropping experiment, §6.3.4)");
   app.add_flag("--strict", opt.strict, "Strict hierarchy recovery (default: relaxed, so that cropped meshes are read)");
-  opt.keys_option = app.add_option("--keys", opt.keys_file, "Test one key per line of FILE and report the fraction over the threshold");
-  opt.random_option = app.add_option("--random-keys", opt.random_keys, "Test N random keys and report the fraction over the threshold")
-                          ->check(CLI::Range(std::size_t(1), std::size_t(100000000)));
+  opt.keys_option = app.add_option("--keys", opt.keys_file,
+                                   "Test one key per line of FILE and report the fraction over the threshold");
+  opt.random_option =
+      app.add_option("--random-keys", opt.random_keys, "Test N random keys and report the fraction over the threshold")
+          ->check(CLI::Range(std::size_t(1), std::size_t(100000000)));
   app.add_option("--seed", opt.seed, "Seed of --random-keys (keys are \"random:SEED:I\")");
   opt.reference_option =
-      app.add_option("--reference", opt.reference, "Resample each input on the connectivity of the owner's semi-regular "
+      app.add_option("--reference", opt.reference,
+                     "Resample each input on the connectivity of the owner's semi-regular "
                      "file REF (marked or original) after aligning it, then detect: for simplified or re-tessellated "
                      "copies. REF may be a folder (matched by file name)");
-  app.add_option("--embed-report", opt.embed_report, "With a --reference folder: the wm-embed --json report that lists "
+  app.add_option("--embed-report", opt.embed_report,
+                 "With a --reference folder: the wm-embed --json report that lists "
                  "the references (its output, else file, fields)")
       ->needs(opt.reference_option);
-  app.add_option("--resample", opt.resample, "With --reference: how REF's detail vertices are placed on the suspect: "
+  app.add_option("--resample", opt.resample,
+                 "With --reference: how REF's detail vertices are placed on the suspect: "
                  "normal (along REF's normal; never takes REF's own mark), detail (along REF's detail direction; "
                  "stronger, for an unmarked REF only) or closest (closest point, for comparison)")
       ->check(CLI::IsMember({"normal", "detail", "closest"}))
@@ -321,7 +334,8 @@ int main(int argc, char** argv) {
       if (refs) {
         ref = refs->get(in.path);
         // The suspect's positions and faces are not needed after the resampling: moved, not copied.
-        const wm::ReferenceResult r = ref->resample(wm::Mesh{std::move(s.positions), std::move(s.source.mesh.faces)}, in.name);
+        const wm::ReferenceResult r =
+            ref->resample(wm::Mesh{std::move(s.positions), std::move(s.source.mesh.faces)}, in.name);
         ref_json = reference_json(*ref, r);
         ref_text = reference_text(r);
         s = ref->resampled_stream(r, in.name);

@@ -78,7 +78,8 @@ std::string skipped_reason(const wm::MarkReport& rep) {
   if (rep.components_skipped)
     why = "fewer than " + std::to_string(wm::kMinComponentCoefficients) + " coefficients in the pole band at level " +
           std::to_string(rep.level);
-  if (rep.components_outside) why += std::string(why.empty() ? "" : "; ") + "not semi-regular to that level (left unchanged)";
+  if (rep.components_outside)
+    why += std::string(why.empty() ? "" : "; ") + "not semi-regular to that level (left unchanged)";
   return why;
 }
 
@@ -87,14 +88,17 @@ std::string skipped_reason(const wm::MarkReport& rep) {
 // unattacked copy), so say so while the user can still choose a larger γ.
 void report(const std::string& name, const wm::MarkReport& rep, std::vector<std::string>& warnings) {
   char line[512];
-  std::snprintf(line, sizeof line, "%s: level %d, gamma %g: %zu coefficients marked (%zu along the normal), %zu components marked, %zu skipped",
-                name.c_str(), rep.level, rep.gamma, rep.counts.marked, rep.counts.along_normal, rep.components_marked,
-                rep.components_skipped + rep.components_outside);
+  std::snprintf(
+      line, sizeof line,
+      "%s: level %d, gamma %g: %zu coefficients marked (%zu along the normal), %zu components marked, %zu skipped",
+      name.c_str(), rep.level, rep.gamma, rep.counts.marked, rep.counts.along_normal, rep.components_marked,
+      rep.components_skipped + rep.components_outside);
   wmcli::note(line);
   if (rep.z < rep.z_needed + 2.0) {
-    std::snprintf(line, sizeof line,
-                  "weak mark: z = %.1f at level %d, the default detector needs z > %.1f; a larger --gamma (now %g), --mrms, or a level with more coefficients gives a margin",
-                  rep.z, rep.level, rep.z_needed, rep.gamma);
+    std::snprintf(
+        line, sizeof line,
+        "weak mark: z = %.1f at level %d, the default detector needs z > %.1f; a larger --gamma (now %g), --mrms, or a level with more coefficients gives a margin",
+        rep.z, rep.level, rep.z_needed, rep.gamma);
     warnings.push_back(line);
     wmcli::alert(name + ": " + line);  // never hidden by -q: the file is written, but its mark may not be found
   }
@@ -109,7 +113,8 @@ std::string mrms_json(const wm::Stream& s, const std::vector<double>& before, co
            wmcli::json_string("not computed above " + std::to_string(kMrmsMaxFaces) + " faces (use wm-compare)");
   wm::CompareOptions co;
   co.samples = kMrmsSamples;
-  wm::Comparison c = wm::compare_meshes(wm::Mesh{before, s.source.mesh.faces}, wm::Mesh{after, s.source.mesh.faces}, co, name, output);
+  wm::Comparison c =
+      wm::compare_meshes(wm::Mesh{before, s.source.mesh.faces}, wm::Mesh{after, s.source.mesh.faces}, co, name, output);
   return ",\"mrms_percent\":" + json_number(c.mrms_percent) + ",\"mrms_samples\":" + std::to_string(kMrmsSamples);
 }
 
@@ -120,9 +125,9 @@ std::string mark_json(const wm::Stream& s, const wm::DocumentMark& m, const wmcl
   const wm::MarkReport& rep = m.report;
   const std::size_t skipped = rep.components_skipped + rep.components_outside;
   std::ostringstream o;
-  o << wmcli::json_head(name) << ",\"output\":" << wmcli::json_string(wmcli::display_name(dest.path)) << ",\"format\":\""
-    << wm::format_name(dest.format) << "\",\"level\":" << rep.level << ",\"gamma\":" << json_number(rep.gamma)
-    << ",\"levels\":[";
+  o << wmcli::json_head(name) << ",\"output\":" << wmcli::json_string(wmcli::display_name(dest.path))
+    << ",\"format\":\"" << wm::format_name(dest.format) << "\",\"level\":" << rep.level
+    << ",\"gamma\":" << json_number(rep.gamma) << ",\"levels\":[";
   for (std::size_t k = 0; k < rep.levels.size(); ++k) o << (k ? "," : "") << rep.levels[k];
   o << "],\"gammas\":[";
   for (std::size_t k = 0; k < rep.gammas.size(); ++k) o << (k ? "," : "") << json_number(rep.gammas[k]);
@@ -152,7 +157,8 @@ wmcli::Result embed_one(const wmcli::Session& session, const wmcli::Input& in, c
   for (const auto& w : s.source.warnings) wmcli::warn(in.name + ": " + w);
   // A stream analysed without a pose cannot be marked: the library refuses it, the tool names the fix.
   if (was_stream && s.hierarchy && !s.pose)
-    throw wm::InputError(in.name, "", "stream is not normalized: run wm-normalize before wm-analyze, or give wm-embed the mesh file");
+    throw wm::InputError(
+        in.name, "", "stream is not normalized: run wm-normalize before wm-analyze, or give wm-embed the mesh file");
   // 2. The input geometry in the file's own frame, for the MRMS of the JSON line.
   std::vector<double> before;
   if (json && s.source.mesh.num_faces() <= kMrmsMaxFaces) before = wm::positions_in_source_pose(s);
@@ -183,19 +189,23 @@ int main(int argc, char** argv) {
   Options opt;
   wmcli::add_common(app, common, kInfo);
   wmcli::add_key_options(app, opt.keys);
-  opt.level_option = app.add_option("--level", opt.level, "Level l of W^l to mark: 0 = the coarsest, -1 = the finest "
-                                                          "(default: the coarsest with at least 10,000 coefficients in "
-                                                          "the pole band, else the finest)")
-                          ->default_str("auto");
-  opt.gamma_option = app.add_option("--gamma", opt.mark.embed.gamma, "Strength γ in unit-cube units (default: chosen "
+  opt.level_option = app.add_option("--level", opt.level,
+                                    "Level l of W^l to mark: 0 = the coarsest, -1 = the finest "
+                                    "(default: the coarsest with at least 10,000 coefficients in "
+                                    "the pole band, else the finest)")
+                         ->default_str("auto");
+  opt.gamma_option = app.add_option("--gamma", opt.mark.embed.gamma,
+                                    "Strength γ in unit-cube units (default: chosen "
                                     "for --mrms; with --mrms: the first guess)")
                          ->check(CLI::Range(0.0, 1.0));
-  opt.levels_option = app.add_option("--levels", opt.levels_text, "Mark several levels at once (e.g. --levels 2,3,4), "
+  opt.levels_option = app.add_option("--levels", opt.levels_text,
+                                     "Mark several levels at once (e.g. --levels 2,3,4), "
                                      "the strength shared between them (see --split)");
   app.add_option("--split", opt.split, "How --levels share the strength: equal (γ/√L each) or coarse (γ_l ∝ 2^-l)")
       ->check(CLI::IsMember({"equal", "coarse"}))
       ->capture_default_str();
-  opt.mrms_option = app.add_option("--mrms", opt.mrms, "Choose γ so that the MRMS of the marked mesh is at most P % of "
+  opt.mrms_option = app.add_option("--mrms", opt.mrms,
+                                   "Choose γ so that the MRMS of the marked mesh is at most P % of "
                                    "the bounding-box diagonal (default without --gamma: 0.02, the LIRIS benchmark's "
                                    "budget)")
                         ->check(CLI::Range(1e-9, 100.0));

@@ -37,8 +37,8 @@ std::string pose_json(const std::string& file, const wm::Pose& pose) {
       for (int i = 0; i < n; ++i) o << (i ? "," : "") << json_number(v[i]);
       o << "]";
     };
-    o << (c ? "," : "") << "{\"vertices\":" << p.vertices << ",\"faces\":" << p.faces << ",\"area\":" << json_number(p.area)
-      << ",\"centre\":";
+    o << (c ? "," : "") << "{\"vertices\":" << p.vertices << ",\"faces\":" << p.faces
+      << ",\"area\":" << json_number(p.area) << ",\"centre\":";
     arr(p.centre.data(), 3);
     o << ",\"rotation\":";
     arr(p.rotation.data(), 9);
@@ -95,7 +95,8 @@ wmcli::Result normalize_one(const wmcli::Session& session, const wmcli::Input& i
   // 1. Read (a mesh file, or a .wmc at any stage).
   bool stream_input = false;
   wm::Stream s = wmcli::read_stream(in.path, &stream_input);
-  if (inverse && !stream_input) throw wm::InputError(in.name, "", "--inverse needs a normalized .wmc stream, not a mesh file");
+  if (inverse && !stream_input)
+    throw wm::InputError(in.name, "", "--inverse needs a normalized .wmc stream, not a mesh file");
   if (inverse && !s.pose) throw wm::InputError(in.name, "", "stream is not normalized: nothing to invert");
   for (const auto& w : s.source.warnings) wmcli::warn(in.name + ": " + w);
   const wm::Format own = stream_input ? wm::Format::wmc : s.source.format;
@@ -106,7 +107,8 @@ wmcli::Result normalize_one(const wmcli::Session& session, const wmcli::Input& i
     wmcli::info(pose_text(in.name, *s.pose));
     reset_to_source(s);
     if (json)
-      r.json = wmcli::json_head(in.name) + ",\"inverse\":true,\"vertices\":" + std::to_string(s.source.mesh.num_vertices()) + "}";
+      r.json = wmcli::json_head(in.name) +
+               ",\"inverse\":true,\"vertices\":" + std::to_string(s.source.mesh.num_vertices()) + "}";
   } else {
     reset_to_source(s);
     wm::normalize_stream(s);

@@ -30,18 +30,18 @@ std::string report_json(const std::string& file, const std::string& out, const w
                         const wm::Comparison* cmp, const wm::RemeshQuality& q) {
   using wmcli::json_number;
   std::ostringstream o;
-  o << wmcli::json_head(file) << ",\"output\":" << wmcli::json_string(out) << ",\"levels\":" << r.levels << ",\"faces\":" << r.mesh.num_faces()
-    << ",\"vertices\":" << r.mesh.num_vertices();
+  o << wmcli::json_head(file) << ",\"output\":" << wmcli::json_string(out) << ",\"levels\":" << r.levels
+    << ",\"faces\":" << r.mesh.num_faces() << ",\"vertices\":" << r.mesh.num_vertices();
   if (cmp)
     o << ",\"mrms_percent\":" << json_number(cmp->mrms_percent)
       << ",\"hausdorff_percent\":" << json_number(100 * cmp->hausdorff / cmp->bbox_diagonal);
   o << ",\"flipped_faces\":" << q.flipped_faces << ",\"degenerate_faces\":" << q.degenerate_faces
     << ",\"min_angle_histogram\":[";
   for (std::size_t i = 0; i < q.min_angle_histogram.size(); ++i) o << (i ? "," : "") << q.min_angle_histogram[i];
-  o << "],\"seconds\":{\"features\":" << json_number(r.times.features) << ",\"simplify\":"
-    << json_number(r.times.simplify) << ",\"split\":" << json_number(r.times.split)
-    << ",\"map\":" << json_number(r.times.map) << ",\"smooth\":" << json_number(r.times.smooth) << ",\"rewrite\":" << json_number(r.times.rewrite)
-    << "},\"components\":[";
+  o << "],\"seconds\":{\"features\":" << json_number(r.times.features)
+    << ",\"simplify\":" << json_number(r.times.simplify) << ",\"split\":" << json_number(r.times.split)
+    << ",\"map\":" << json_number(r.times.map) << ",\"smooth\":" << json_number(r.times.smooth)
+    << ",\"rewrite\":" << json_number(r.times.rewrite) << "},\"components\":[";
   for (std::size_t i = 0; i < r.components.size(); ++i) {
     const wm::RemeshComponentReport& c = r.components[i];
     o << (i ? "," : "") << "{\"component\":" << c.component << ",\"input_faces\":" << c.input_faces
@@ -68,7 +68,8 @@ wmcli::Result remesh_one(const wmcli::Session& session, const wmcli::Common& com
   for (const auto& w : doc.warnings) wmcli::warn(in.name + ": " + w);
   for (const auto& w : o.warnings) wmcli::warn(in.name + ": " + w);
   for (const auto& c : r.components)
-    if (!c.remeshed) wmcli::warn(in.name + ":component " + std::to_string(c.component) + ": passed through: " + c.reason);
+    if (!c.remeshed)
+      wmcli::warn(in.name + ":component " + std::to_string(c.component) + ": passed through: " + c.reason);
   wmcli::write_output(dest.path, o);
   wmcli::Result res;
   if (common.json) {

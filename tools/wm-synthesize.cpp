@@ -32,7 +32,8 @@ wmcli::Result written(const wmcli::Input& in, const wmcli::Destination& dest) {
 wmcli::Result synthesize_one(const wmcli::Session& session, const wmcli::Input& in) {
   bool stream_input = false;
   wm::Stream s = wmcli::read_stream(in.path, &stream_input);
-  if (!stream_input) throw wm::InputError(in.name, "", "a mesh file is not a .wmc stream: give the stream of wm-analyze or wm-embed");
+  if (!stream_input)
+    throw wm::InputError(in.name, "", "a mesh file is not a .wmc stream: give the stream of wm-analyze or wm-embed");
   if (!s.hierarchy) throw wm::InputError(in.name, "", "the stream has no coefficients: analyse it first");
   s.positions = wm::synthesize_positions(s);
   const wmcli::Destination dest = session.destination(in, s.source.format, wm::Format::wmc);
@@ -43,7 +44,8 @@ wmcli::Result synthesize_one(const wmcli::Session& session, const wmcli::Input& 
     wmcli::write_output(dest.path, wm::write_wmc(s));
     return written(in, dest);
   }
-  wm::Output o = wm::write_document(s.source, wm::positions_in_source_pose(s), wmcli::write_options(dest.path, dest.format));
+  wm::Output o =
+      wm::write_document(s.source, wm::positions_in_source_pose(s), wmcli::write_options(dest.path, dest.format));
   for (const auto& w : o.warnings) wmcli::warn(in.name + ": " + w);
   wmcli::write_output(dest.path, o);
   return written(in, dest);

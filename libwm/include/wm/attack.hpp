@@ -63,11 +63,11 @@ std::array<double, 3> vertex_centroid(const Mesh& mesh);
 
 // ---- noise ----------------------------------------------------------------------------------
 
-enum class NoiseScale { edge, centroid };           // l = mean edge length | mean centroid distance
+enum class NoiseScale { edge, centroid };  // l = mean edge length | mean centroid distance
 enum class NoiseDistribution { uniform, gaussian };
 
 struct NoiseOptions {
-  double amplitude = 0.0;                            // A ≥ 0, a fraction of l (0.1 = 10 %)
+  double amplitude = 0.0;  // A ≥ 0, a fraction of l (0.1 = 10 %)
   NoiseScale relative_to = NoiseScale::edge;
   NoiseDistribution distribution = NoiseDistribution::uniform;  // uniform: δ in [−A·l, A·l];
                                                                 // gaussian: σ = A·l
@@ -85,7 +85,7 @@ struct LaplacianOptions {
   int iterations = 10;
 };
 struct TaubinOptions {
-  double lambda = 0.6307;   // paper §6.3.2 and Fig. 10
+  double lambda = 0.6307;  // paper §6.3.2 and Fig. 10
   double mu = -0.6352;
   int iterations = 10;
 };
@@ -122,7 +122,7 @@ struct TranslateOptions {
 struct SimilarityOptions {
   std::uint64_t seed = 0;
   double min_scale = 0.5, max_scale = 2.0;  // 0 < min_scale ≤ max_scale
-  double translation = 1.0;                  // each component in [−1, 1]·translation·bbox diagonal
+  double translation = 1.0;                 // each component in [−1, 1]·translation·bbox diagonal
 };
 
 // x ← M·x + t, M row-major.
@@ -137,8 +137,8 @@ void rotate(Mesh& mesh, const RotateOptions& options);
 void scale(Mesh& mesh, const ScaleOptions& options);
 void translate(Mesh& mesh, const TranslateOptions& options);
 struct SimilarityTransform {
-  Affine transform;                      // matrix = s·Q, offset = t
-  double scale = 1.0;                    // s
+  Affine transform;                            // matrix = s·Q, offset = t
+  double scale = 1.0;                          // s
   std::array<double, 4> rotation{0, 0, 0, 1};  // Q as a unit quaternion (x, y, z, w)
 };
 // Draws s, Q, t from SplitMix64(seed) (indices 0-2: Q, 3: s, 4-6: t) and applies x ← s·Q·x + t.
@@ -146,15 +146,15 @@ SimilarityTransform similarity(Mesh& mesh, const SimilarityOptions& options);
 
 // ---- one attack as data (wm-attack, chains, benchmarks) ---------------------------------------
 
-using Attack = std::variant<NoiseOptions, TaubinOptions, LaplacianOptions, QuantizeOptions, RotateOptions,
-                            ScaleOptions, TranslateOptions, SimilarityOptions>;
+using Attack = std::variant<NoiseOptions, TaubinOptions, LaplacianOptions, QuantizeOptions, RotateOptions, ScaleOptions,
+                            TranslateOptions, SimilarityOptions>;
 
 // What was done: the attack's name and its parameters plus derived figures (for --json).
 struct AttackReport {
   std::string name;
-  std::vector<std::pair<std::string, double>> numbers;  // e.g. {"amplitude", 0.1}, {"scale_length", l}
+  std::vector<std::pair<std::string, double>> numbers;          // e.g. {"amplitude", 0.1}, {"scale_length", l}
   std::vector<std::pair<std::string, std::uint64_t>> integers;  // e.g. {"seed", 3}, {"iterations", 10}
-  std::vector<std::pair<std::string, std::string>> words;  // e.g. {"relative_to", "edge"}
+  std::vector<std::pair<std::string, std::string>> words;       // e.g. {"relative_to", "edge"}
 };
 
 const char* attack_name(const Attack& attack);  // "noise", "taubin", …

@@ -52,25 +52,25 @@ enum class ThresholdMode {
 const char* to_string(ThresholdMode mode);  // "exact" / "paper"
 
 struct DetectOptions {
-  double p_false = 1e-8;                          // target false-alarm probability, in (0, 0.5)
+  double p_false = 1e-8;  // target false-alarm probability, in (0, 0.5)
   ThresholdMode threshold = ThresholdMode::exact;
-  Feature feature = Feature::residual;            // f_i of eq. 11
-  MapOptions map;                                 // must equal the embedder's map options
+  Feature feature = Feature::residual;  // f_i of eq. 11
+  MapOptions map;                       // must equal the embedder's map options
 };
 
 // Throws wm::UsageError naming the option (P_f outside (0, 0.5) or not finite, bad map options).
 void validate(const DetectOptions& options);
 
 struct DetectResult {
-  double rho = 0.0;         // ρ, eq. 11
-  double threshold = 0.0;   // T
-  double z = 0.0;           // ρ / σ_ρ
-  double sigma = 0.0;       // σ_ρ of the threshold mode
-  std::size_t n = 0;        // coefficients in the pole band (|W̄^l|)
-  std::size_t cells = 0;    // distinct map cells they occupy
-  double p_false = 0.0;     // the P_f the threshold was computed for
+  double rho = 0.0;        // ρ, eq. 11
+  double threshold = 0.0;  // T
+  double z = 0.0;          // ρ / σ_ρ
+  double sigma = 0.0;      // σ_ρ of the threshold mode
+  std::size_t n = 0;       // coefficients in the pole band (|W̄^l|)
+  std::size_t cells = 0;   // distinct map cells they occupy
+  double p_false = 0.0;    // the P_f the threshold was computed for
   ThresholdMode threshold_mode = ThresholdMode::exact;
-  bool detected = false;    // ρ > T
+  bool detected = false;  // ρ > T
 };
 
 // The paper's feature |w_i| (eq. 11) for every coefficient of the band (in or out of the pole

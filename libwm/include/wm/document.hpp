@@ -26,15 +26,15 @@ namespace wm {
 
 enum class Format { unknown, obj, ply, off, stl, gltf, glb, wmc };
 
-const char* format_name(Format f);                       // "obj", "ply", …, "unknown"
-Format format_from_name(const std::string& name);         // inverse of format_name; unknown if none
-Format format_from_extension(const std::string& path);    // by the file name's extension
+const char* format_name(Format f);                                 // "obj", "ply", …, "unknown"
+Format format_from_name(const std::string& name);                  // inverse of format_name; unknown if none
+Format format_from_extension(const std::string& path);             // by the file name's extension
 Format detect_format(const std::uint8_t* data, std::size_t size);  // by content (magic bytes; a .wmc
-                                                                    // magic with ≤ 3 bytes damaged is still wmc)
-bool is_mesh_format(Format f);                            // every format but wmc and unknown
+                                                                   // magic with ≤ 3 bytes damaged is still wmc)
+bool is_mesh_format(Format f);                                     // every format but wmc and unknown
 
 struct Resource {
-  std::string uri;                 // as written in the glTF (relative, percent-decoded)
+  std::string uri;  // as written in the glTF (relative, percent-decoded)
   std::vector<std::uint8_t> bytes;
 };
 
@@ -47,12 +47,12 @@ struct SourceLayout {
 
 struct Document {
   Format format = Format::unknown;
-  std::string name;                               // for messages: the path, or "<stdin>"
-  std::vector<std::uint8_t> bytes;                // the file exactly as read
-  std::vector<Resource> resources;                // external files of a .gltf
-  Mesh mesh;                                      // welded triangles, in the file's coordinates
-  std::vector<std::uint32_t> welded_of_source;    // source vertex → mesh vertex
-  std::vector<std::string> warnings;              // things the reader tolerated (one line each)
+  std::string name;                             // for messages: the path, or "<stdin>"
+  std::vector<std::uint8_t> bytes;              // the file exactly as read
+  std::vector<Resource> resources;              // external files of a .gltf
+  Mesh mesh;                                    // welded triangles, in the file's coordinates
+  std::vector<std::uint32_t> welded_of_source;  // source vertex → mesh vertex
+  std::vector<std::string> warnings;            // things the reader tolerated (one line each)
   std::shared_ptr<const detail::SourceLayout> layout;
 };
 
@@ -69,8 +69,8 @@ struct ReadOptions {
 
 // Parses a document from its bytes. `resources` are used for a .gltf's external URIs when they
 // are present there (a document restored from a .wmc stream); the others are read from base_dir.
-Document read_document(std::vector<std::uint8_t> bytes, const std::string& name,
-                       const ReadOptions& options = {}, std::vector<Resource> resources = {});
+Document read_document(std::vector<std::uint8_t> bytes, const std::string& name, const ReadOptions& options = {},
+                       std::vector<Resource> resources = {});
 
 // Reads a file ("-" = stdin), then read_document with base_dir = the file's folder.
 Document read_document_file(const std::string& path);
@@ -85,16 +85,15 @@ struct WriteOptions {
 };
 
 struct Output {
-  std::vector<std::uint8_t> bytes;               // the main file
-  std::vector<Resource> sidecars;                // files to write beside it (uri relative to it)
-  std::vector<std::string> warnings;             // e.g. storage coarser than the mark
+  std::vector<std::uint8_t> bytes;    // the main file
+  std::vector<Resource> sidecars;     // files to write beside it (uri relative to it)
+  std::vector<std::string> warnings;  // e.g. storage coarser than the mark
 };
 
 // Writes `doc` with its welded vertex positions replaced by `positions` (3 per mesh vertex).
 // Throws OutputError if the data cannot be represented (for example a quantized glTF position
 // outside the range of its integer type).
-Output write_document(const Document& doc, const std::vector<double>& positions,
-                      const WriteOptions& options = {});
+Output write_document(const Document& doc, const std::vector<double>& positions, const WriteOptions& options = {});
 
 // Writes a bare mesh (positions and faces) in any mesh format.
 Output write_mesh(const Mesh& mesh, Format format);

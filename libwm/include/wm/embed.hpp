@@ -33,8 +33,8 @@ struct Band {
 };
 
 struct EmbedOptions {
-  double gamma = 0.0004;   // γ of eq. 7, normalized units; must be finite and ≥ 0
-  MapOptions map;          // map size and pole band
+  double gamma = 0.0004;  // γ of eq. 7, normalized units; must be finite and ≥ 0
+  MapOptions map;         // map size and pole band
 };
 
 struct EmbedCounts {

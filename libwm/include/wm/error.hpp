@@ -41,7 +41,7 @@ public:
 };
 
 // Helpers for the place part of a message.
-std::string at_line(std::size_t line);           // "line 12"
-std::string at_byte(std::size_t offset);         // "byte 4096"
+std::string at_line(std::size_t line);    // "line 12"
+std::string at_byte(std::size_t offset);  // "byte 4096"
 
 }  // namespace wm

@@ -19,9 +19,9 @@
 namespace wm {
 
 struct PositionStorage {
-  std::size_t accessor = 0;   // the POSITION accessor
-  std::string kind;           // "float", "normalized short", "byte", "draco 14-bit", …
-  double step = 0.0;          // the spacing of representable values near the largest coordinate
+  std::size_t accessor = 0;  // the POSITION accessor
+  std::string kind;          // "float", "normalized short", "byte", "draco 14-bit", …
+  double step = 0.0;         // the spacing of representable values near the largest coordinate
 };
 
 // One entry per POSITION accessor of the document's mesh, in accessor order. Empty for a

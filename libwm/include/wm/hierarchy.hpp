@@ -62,10 +62,10 @@ struct ComponentReport {
   // regular (docs/algorithms.md §1.6): at most 4. Candidates are numbered in the geometric order of
   // docs/hierarchy.md (0 = the lowest lazy-wavelet energy), independent of the index order.
   std::uint32_t candidates = 0;
-  std::uint32_t chosen = 0;         // the candidate used (0 unless HierarchyOptions::choices says)
-  std::vector<double> energies;     // when candidates > 1: mean ‖w‖² per odd vertex, per candidate
-  bool kept = true;                 // false: relaxed recovery left this component out here
-  std::string note;                 // why it was left out, or "" (also set for ambiguity)
+  std::uint32_t chosen = 0;      // the candidate used (0 unless HierarchyOptions::choices says)
+  std::vector<double> energies;  // when candidates > 1: mean ‖w‖² per odd vertex, per candidate
+  bool kept = true;              // false: relaxed recovery left this component out here
+  std::string note;              // why it was left out, or "" (also set for ambiguity)
 };
 
 struct LevelReport {
@@ -76,8 +76,8 @@ struct LevelReport {
 };
 
 struct Hierarchy {
-  std::uint32_t num_vertices = 0;     // vertex count of the input mesh
-  std::vector<HierarchyLevel> levels; // levels[l] = W^l, l = 0 … J-1 (levels[0] holds M^0's faces)
+  std::uint32_t num_vertices = 0;      // vertex count of the input mesh
+  std::vector<HierarchyLevel> levels;  // levels[l] = W^l, l = 0 … J-1 (levels[0] holds M^0's faces)
   // reports[l] describes the inversion that produced levels[l]. May be empty for hierarchies
   // that were not recovered (built by subdivide_midpoint, read from a stream).
   std::vector<LevelReport> reports;
@@ -99,8 +99,8 @@ struct HierarchyChoice {
 };
 
 struct HierarchyOptions {
-  int max_levels = 64;              // stop after this many levels (J ≤ max_levels); ≥ 0
-  bool relaxed = false;             // cropped / damaged meshes (docs/algorithms.md §1.11)
+  int max_levels = 64;   // stop after this many levels (J ≤ max_levels); ≥ 0
+  bool relaxed = false;  // cropped / damaged meshes (docs/algorithms.md §1.11)
   // Relaxed: a component's labeling is kept only if it explains at least this fraction of the
   // component's faces at that level.
   double min_coverage = 0.5;
@@ -113,7 +113,7 @@ struct HierarchyOptions {
   // split by chance), and docs/design.md §4 does not mark fewer than 64 coefficients anyway.
   std::uint32_t min_odd = 64;
   std::vector<HierarchyChoice> choices;  // candidate overrides (UsageError if one does not exist)
-  std::string name;                 // file name for messages
+  std::string name;                      // file name for messages
 };
 
 // Recovers as many levels as exist (up to options.max_levels). Never throws for a mesh that is
@@ -147,7 +147,6 @@ void validate_hierarchy(const Hierarchy& h, const std::string& file);
 // M^level as a compact mesh (level = J gives the input's faces), positions taken from
 // `positions` (3 per input vertex; with the lazy wavelet, coarse positions equal the fine ones).
 // input_vertex, if given, receives the input index of each vertex of the result (ascending).
-Mesh level_mesh(const Hierarchy& h, const Mesh& input, int level,
-                std::vector<std::uint32_t>* input_vertex = nullptr);
+Mesh level_mesh(const Hierarchy& h, const Mesh& input, int level, std::vector<std::uint32_t>* input_vertex = nullptr);
 
 }  // namespace wm

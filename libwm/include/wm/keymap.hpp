@@ -33,9 +33,9 @@ inline constexpr std::string_view kMapContext = "map v1";
 // Geometry of the map (paper §4.3.1-4.3.2; docs/design.md §6). Validated by validate(); a map
 // size of 0 or a pole band outside [0°, 90°) throws wm::UsageError.
 struct MapOptions {
-  std::uint32_t n_theta = 360;   // Nθ: azimuth samples over [0°, 360°)
-  std::uint32_t n_phi = 180;     // Nφ: elevation samples over [0°, 180°] (endpoints included)
-  double pole_band_deg = 20.0;   // Δφ: only Δφ ≤ φ ≤ 180° − Δφ is marked or read (the set W̄^l)
+  std::uint32_t n_theta = 360;  // Nθ: azimuth samples over [0°, 360°)
+  std::uint32_t n_phi = 180;    // Nφ: elevation samples over [0°, 180°] (endpoints included)
+  double pole_band_deg = 20.0;  // Δφ: only Δφ ≤ φ ≤ 180° − Δφ is marked or read (the set W̄^l)
 };
 
 // Throws wm::UsageError naming the offending option. Nθ·Nφ must be in [1, 2^31].
@@ -71,8 +71,8 @@ double unit_from_word(std::uint64_t u);
 // The key-derived sequence D = d_0, d_1, ... of map v1.
 class KeyMap {
 public:
-  static constexpr std::size_t kBlockBytes = 64;      // one ChaCha20 block
-  static constexpr std::size_t kValuesPerBlock = 8;   // d_t lives in block t / 8
+  static constexpr std::size_t kBlockBytes = 64;     // one ChaCha20 block
+  static constexpr std::size_t kValuesPerBlock = 8;  // d_t lives in block t / 8
 
   // Throws wm::UsageError if the key is empty. Calls sodium_init() once (thread-safe).
   explicit KeyMap(std::string_view key);

@@ -15,8 +15,8 @@
 namespace wm {
 
 struct Mesh {
-  std::vector<double> positions;       // 3 per vertex
-  std::vector<std::uint32_t> faces;    // 3 per triangle
+  std::vector<double> positions;     // 3 per vertex
+  std::vector<std::uint32_t> faces;  // 3 per triangle
 
   std::size_t num_vertices() const noexcept { return positions.size() / 3; }
   std::size_t num_faces() const noexcept { return faces.size() / 3; }

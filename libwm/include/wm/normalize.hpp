@@ -54,19 +54,19 @@ struct NormalizeOptions {
 };
 
 struct ComponentPose {
-  std::array<double, 3> centre{};     // m
-  std::array<double, 9> rotation{};   // R, row-major; row k is the k-th principal axis
-  double scale = 1.0;                 // s
-  double area = 0.0;                  // A
+  std::array<double, 3> centre{};       // m
+  std::array<double, 9> rotation{};     // R, row-major; row k is the k-th principal axis
+  double scale = 1.0;                   // s
+  double area = 0.0;                    // A
   std::array<double, 3> eigenvalues{};  // λ1 ≥ λ2 ≥ λ3 of C (world units²)
   std::array<double, 3> skewness{};     // third moment / λ_k^{3/2}, after the sign fix (≥ 0)
   std::array<double, 3> kurtosis{};     // (1/A)∫ y_k⁴ dA / λ_k² along each axis of R
   std::uint32_t vertices = 0, faces = 0;
-  bool sign_unstable = false;         // some |skewness| < skew_tolerance (= any of sign_free)
-  bool axes_unstable = false;         // some eigen-gap < gap_tolerance (a degenerate cluster)
-  bool quartic_degenerate = false;    // in some cluster the fourth moment does not fix the
-                                      // rotation either: a continuum of frames remains
-  std::array<bool, 3> sign_free{};    // per axis: |skewness| < skew_tolerance
+  bool sign_unstable = false;       // some |skewness| < skew_tolerance (= any of sign_free)
+  bool axes_unstable = false;       // some eigen-gap < gap_tolerance (a degenerate cluster)
+  bool quartic_degenerate = false;  // in some cluster the fourth moment does not fix the
+                                    // rotation either: a continuum of frames remains
+  std::array<bool, 3> sign_free{};  // per axis: |skewness| < skew_tolerance
   // Per axis, the first axis of its eigenvalue cluster ({0,1,2}: none; {0,0,0}: a cube), and
   // the first axis of the set it may be permuted with (same cluster, fourth moments tied).
   // Both are contiguous runs: cluster[k] ≤ k, tie[k] ≥ cluster[k].

@@ -58,9 +58,9 @@ private:
   std::uint64_t state_;
 };
 
-double unit_from_bits(std::uint64_t bits) noexcept;        // [0, 1)
-double unit_open0_from_bits(std::uint64_t bits) noexcept;  // (0, 1]
-double symmetric_from_bits(std::uint64_t bits) noexcept;   // [−1+2^-52, 1−2^-52]
+double unit_from_bits(std::uint64_t bits) noexcept;                      // [0, 1)
+double unit_open0_from_bits(std::uint64_t bits) noexcept;                // (0, 1]
+double symmetric_from_bits(std::uint64_t bits) noexcept;                 // [−1+2^-52, 1−2^-52]
 double gaussian_from_bits(std::uint64_t b1, std::uint64_t b2) noexcept;  // N(0, 1), |z| ≤ 8.6
 
 // Natural logarithm of a finite x > 0 (returns NaN otherwise): x = m·2^e with m in [√½, √2),

@@ -64,9 +64,9 @@ namespace detail {
 struct ReferenceData;
 }
 
-inline constexpr int kStartIterations = 5;       // ICP iterations of each of the 24 starts
-inline constexpr std::size_t kKeptStarts = 3;   // starts carried to the second stage
-inline constexpr double kPairRadius = 0.1;      // ICP pairs: at most this × REF's bbox diagonal
+inline constexpr int kStartIterations = 5;                        // ICP iterations of each of the 24 starts
+inline constexpr std::size_t kKeptStarts = 3;                     // starts carried to the second stage
+inline constexpr double kPairRadius = 0.1;                        // ICP pairs: at most this × REF's bbox diagonal
 inline constexpr std::size_t kStartFaces = std::size_t(1) << 15;  // the starts' level of REF: at most this
 
 // How an odd vertex is placed from the midpoint m of its resampled parents (step 2 above).
@@ -83,7 +83,7 @@ struct ReferenceOptions {
   double base_bound = 0.02;        // base vertices: × REF's bounding-box diagonal, > 0
   double detail_bound = 1.0;       // odd vertices: × their parent edge in REF, > 0
   ResampleMode mode = ResampleMode::normal_line;
-  std::uint64_t seed = 0;          // of the area samples
+  std::uint64_t seed = 0;  // of the area samples
 };
 
 // Throws UsageError naming the field when an option is out of range.
@@ -94,9 +94,9 @@ struct ReferenceAlignment {
   std::array<double, 9> rotation{1, 0, 0, 0, 1, 0, 0, 0, 1};
   double scale = 1.0;
   std::array<double, 3> translation{0, 0, 0};
-  int iterations = 0;     // refinement iterations of the kept start (the starts are not counted)
-  std::size_t starts = 0; // starts tried (24)
-  double residual = 0.0;  // RMS distance of the kept pairs at the end, / REF's bbox diagonal
+  int iterations = 0;      // refinement iterations of the kept start (the starts are not counted)
+  std::size_t starts = 0;  // starts tried (24)
+  double residual = 0.0;   // RMS distance of the kept pairs at the end, / REF's bbox diagonal
 };
 
 struct ReferenceResampling {
@@ -132,8 +132,8 @@ public:
   // pose, paper §4.2, attached): what StreamDetector reads with DetectStreamOptions::normalize
   // = false. The document is REF's without its file's bytes and external resources (what the
   // detector reads is its name, format and mesh; a 1M-face file need not be copied for each
-  // suspect): it is for detection, not for writing. REF's pose is the marker's frame; a pose recomputed on the resampled mesh would
-  // move with every region the suspect lacks (a 20 % crop moves the moments enough to shift the
+  // suspect): it is for detection, not for writing. REF's pose is the marker's frame; a pose recomputed on the
+  // resampled mesh would move with every region the suspect lacks (a 20 % crop moves the moments enough to shift the
   // map cells). Its source name is `name` (the suspect's, for messages).
   Stream resampled_stream(const ReferenceResult& result, const std::string& name) const;
 

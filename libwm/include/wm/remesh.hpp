@@ -40,7 +40,7 @@
 namespace wm {
 
 struct RemeshOptions {
-  int levels = 4;                     // J, the number of 1-to-4 splits of the base, 0 … 8
+  int levels = 4;  // J, the number of 1-to-4 splits of the base, 0 … 8
   // Target size. base_faces > 0: the base face count (shared among components by face count);
   // else faces > 0: the output face count (base = faces / 4^J); else about the input's count.
   std::size_t base_faces = 0;
@@ -49,7 +49,7 @@ struct RemeshOptions {
   // and so are the vertices where a feature path (boundary, seam, sharp edge) turns by more than
   // it (corners, never removed); ≤ 0 or ≥ 180: neither.
   double feature_angle_degrees = 0;
-  int smoothing_iterations = 0;       // step 5 sweeps; 0 = none (default: it costs accuracy, docs/remesh.md)
+  int smoothing_iterations = 0;  // step 5 sweeps; 0 = none (default: it costs accuracy, docs/remesh.md)
   // Flip repair rounds after step 5: the vertices of faces whose normal opposes the input's
   // interpolated normal, and their neighbours, get two relaxation sweeps per round (the others
   // stay). 0 = none (default: it helps smooth meshes and costs accuracy on protrusions).
@@ -58,13 +58,13 @@ struct RemeshOptions {
 
 // What happened to one vertex-connected component.
 struct RemeshComponentReport {
-  std::uint32_t component = 0;        // vertex_components numbering of doc.mesh
+  std::uint32_t component = 0;  // vertex_components numbering of doc.mesh
   std::size_t input_faces = 0;
   bool remeshed = false;
-  std::string reason;                 // why it was passed through ("" if remeshed)
-  std::size_t base_faces = 0;         // base reached (0 if not remeshed)
-  std::size_t output_faces = 0;       // base_faces · 4^J, or input_faces if passed through
-  std::size_t collapses = 0;          // collapses performed
+  std::string reason;            // why it was passed through ("" if remeshed)
+  std::size_t base_faces = 0;    // base reached (0 if not remeshed)
+  std::size_t output_faces = 0;  // base_faces · 4^J, or input_faces if passed through
+  std::size_t collapses = 0;     // collapses performed
 };
 
 struct RemeshTimes {
@@ -72,10 +72,10 @@ struct RemeshTimes {
 };
 
 struct RemeshResult {
-  Rewrite rewrite;                    // the new topology over doc's source vertices
-  Mesh mesh;                          // the welded output (positions, faces), for checks
+  Rewrite rewrite;  // the new topology over doc's source vertices
+  Mesh mesh;        // the welded output (positions, faces), for checks
   std::vector<RemeshComponentReport> components;
-  int levels = 0;                     // J
+  int levels = 0;  // J
   RemeshTimes times;
   std::size_t remeshed_components() const noexcept;
 };
@@ -86,8 +86,8 @@ RemeshResult remesh_rewrite(const Document& doc, const RemeshOptions& options = 
 
 // Quality figures of a remesh of `doc`, for reports and tests.
 struct RemeshQuality {
-  std::size_t flipped_faces = 0;      // normal opposite to the interpolated input normal
-  std::size_t degenerate_faces = 0;   // area ≤ 1e-12 · diagonal²
+  std::size_t flipped_faces = 0;                 // normal opposite to the interpolated input normal
+  std::size_t degenerate_faces = 0;              // area ≤ 1e-12 · diagonal²
   std::vector<std::size_t> min_angle_histogram;  // 9 bins of 10° of each face's smallest angle
 };
 

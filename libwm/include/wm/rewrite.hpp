@@ -57,12 +57,12 @@
 namespace wm {
 
 struct Rewrite {
-  std::vector<std::uint32_t> offsets{0};  // num_vertices + 1
-  std::vector<std::uint32_t> sources;     // old source vertices
-  std::vector<double> weights;            // parallel to sources
-  std::vector<double> positions;          // 3 per new source vertex
-  std::vector<std::uint32_t> faces;       // 3 per new face: new source vertices
-  std::vector<std::uint32_t> face_origin; // per new face: index of an old face of doc.mesh
+  std::vector<std::uint32_t> offsets{0};   // num_vertices + 1
+  std::vector<std::uint32_t> sources;      // old source vertices
+  std::vector<double> weights;             // parallel to sources
+  std::vector<double> positions;           // 3 per new source vertex
+  std::vector<std::uint32_t> faces;        // 3 per new face: new source vertices
+  std::vector<std::uint32_t> face_origin;  // per new face: index of an old face of doc.mesh
 
   std::size_t num_vertices() const noexcept { return offsets.size() - 1; }
   std::size_t num_faces() const noexcept { return faces.size() / 3; }

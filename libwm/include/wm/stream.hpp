@@ -27,12 +27,12 @@ struct MarkRecord {
 };
 
 struct Stream {
-  Document source;                 // re-parsed from its bytes on read (positions as in the file)
-  std::vector<double> positions;   // current welded positions (normalized after wm-normalize)
-  std::optional<Pose> pose;        // present when positions are normalized (POSE)
+  Document source;                     // re-parsed from its bytes on read (positions as in the file)
+  std::vector<double> positions;       // current welded positions (normalized after wm-normalize)
+  std::optional<Pose> pose;            // present when positions are normalized (POSE)
   std::optional<Hierarchy> hierarchy;  // present after wm-analyze (HIER)
-  Wavelets wavelets;               // coefficients of every level, with the hierarchy (COEF)
-  std::optional<MarkRecord> mark;  // present after wm-embed (MARK)
+  Wavelets wavelets;                   // coefficients of every level, with the hierarchy (COEF)
+  std::optional<MarkRecord> mark;      // present after wm-embed (MARK)
 };
 
 // The positions a mesh writer should receive: the stream's positions mapped back through the

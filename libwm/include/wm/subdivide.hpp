@@ -25,8 +25,8 @@ namespace wm {
 // value of an edge's vertex is the mean of its endpoints' values, component by component
 // (normals are not renormalized).
 struct VertexAttribute {
-  int components = 0;           // values per vertex, ≥ 1
-  std::vector<double> values;   // components × vertices, vertex-major
+  int components = 0;          // values per vertex, ≥ 1
+  std::vector<double> values;  // components × vertices, vertex-major
 };
 
 // Applies `levels` (≥ 0) successive splits. `attributes`, if given, are extended in place: each

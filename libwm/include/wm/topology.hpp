@@ -71,7 +71,7 @@ using TopologyAttack = std::variant<CropOptions, ReorderOptions, SubdivideOption
 
 // "crop", "reorder", "subdivide", "simplify", "draco"
 const char* attack_name(const TopologyAttack& attack);
-void validate_attack(const TopologyAttack& attack);       // UsageError if an option is out of range
+void validate_attack(const TopologyAttack& attack);  // UsageError if an option is out of range
 // Validates, then builds the rewrite; `report` (if given) receives the parameters and figures.
 Rewrite topology_rewrite(const Document& doc, const std::vector<double>& positions, const TopologyAttack& attack,
                          AttackReport* report = nullptr);

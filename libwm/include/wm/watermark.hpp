@@ -33,8 +33,8 @@ inline constexpr std::size_t kMinComponentCoefficients = 64;
 inline constexpr std::size_t kDefaultLevelCoefficients = 10000;
 
 struct AnalyzeOptions {
-  int max_levels = 64;     // --levels J
-  bool relaxed = false;    // --relaxed (cropped or damaged meshes)
+  int max_levels = 64;   // --levels J
+  bool relaxed = false;  // --relaxed (cropped or damaged meshes)
   // Strict first; if not one level exists (some component is not semi-regular), relaxed:
   // the components that do not invert are left out of the hierarchy and pass through
   // unchanged (wm-embed on a file that mixes semi-regular and other primitives).
@@ -104,12 +104,12 @@ struct MarkOptions {
 };
 
 struct MarkReport {
-  int level = 0;              // the (first) level marked
-  double gamma = 0.0;         // γ of the strength budget (one level: its γ)
-  std::vector<int> levels;    // every level marked, increasing
-  std::vector<double> gammas; // γ_l of each of them
-  double mrms_percent = -1.0; // MRMS reached (percent of the diagonal); −1 when not measured
-  EmbedCounts counts;         // summed over the levels marked
+  int level = 0;               // the (first) level marked
+  double gamma = 0.0;          // γ of the strength budget (one level: its γ)
+  std::vector<int> levels;     // every level marked, increasing
+  std::vector<double> gammas;  // γ_l of each of them
+  double mrms_percent = -1.0;  // MRMS reached (percent of the diagonal); −1 when not measured
+  EmbedCounts counts;          // summed over the levels marked
   std::size_t components_marked = 0, components_skipped = 0, components_outside = 0;
   // The mark read back at once (the exact-threshold z of eq. 11): what the default detector
   // shows on an unattacked copy of the marked geometry in double precision — the marked mesh
@@ -137,23 +137,23 @@ enum class LevelTest { each, combined, both };
 const char* to_string(LevelTest mode);  // "each" / "combined" / "both"
 
 struct DetectStreamOptions {
-  std::optional<int> level;   // default: every level, tested as `levels` says
-  DetectOptions detect;       // P_f, threshold mode, feature, map
+  std::optional<int> level;            // default: every level, tested as `levels` says
+  DetectOptions detect;                // P_f, threshold mode, feature, map
   LevelTest levels = LevelTest::each;  // measured: the combined test wins only for marks on
                                        // several levels (docs/detection.md)
-  bool normalize = true;      // false: the file's own coordinates (paper §6.3.4)
-  bool relaxed = true;        // relaxed hierarchy, so that cropped meshes are read
+  bool normalize = true;               // false: the file's own coordinates (paper §6.3.4)
+  bool relaxed = true;                 // relaxed hierarchy, so that cropped meshes are read
 };
 
 struct Verdict {
-  DetectResult result;        // of the reported level (the best z among the per-level tests);
-                              // the combined test when it is the only one (LevelTest::combined)
-  int level = -1;             // -1: no level had a usable band (or only the combined test ran)
-  DetectResult combined;      // the combined test of the best frame variant (zero if none ran)
-  bool has_combined = false;  // a combined test ran
+  DetectResult result;           // of the reported level (the best z among the per-level tests);
+                                 // the combined test when it is the only one (LevelTest::combined)
+  int level = -1;                // -1: no level had a usable band (or only the combined test ran)
+  DetectResult combined;         // the combined test of the best frame variant (zero if none ran)
+  bool has_combined = false;     // a combined test ran
   std::size_t levels_tried = 0;  // tests made: per-level tests × frame variants, plus the
                                  // combined tests (the Bonferroni factor)
-  bool detected = false;      // some test has ρ > T at P_f / levels_tried
+  bool detected = false;         // some test has ρ > T at P_f / levels_tried
 };
 
 // Everything that does not depend on the key, computed once: normalization, hierarchy,

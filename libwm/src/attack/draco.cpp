@@ -35,7 +35,8 @@ Rewrite draco_rewrite(const Document& doc, const std::vector<double>& positions,
     float p[3];
     for (std::size_t k = 0; k < 3; ++k) {
       p[k] = static_cast<float>(positions[3 * v + k]);
-      if (!std::isfinite(p[k])) throw OutputError(doc.name, "vertex " + std::to_string(v), "not finite as a 32-bit float");
+      if (!std::isfinite(p[k]))
+        throw OutputError(doc.name, "vertex " + std::to_string(v), "not finite as a 32-bit float");
     }
     const std::uint32_t id = static_cast<std::uint32_t>(v);
     dm.attribute(pos)->SetAttributeValue(draco::AttributeValueIndex(static_cast<std::uint32_t>(v)), p);
@@ -56,7 +57,8 @@ Rewrite draco_rewrite(const Document& doc, const std::vector<double>& positions,
   in.Init(buffer.data(), buffer.size());
   draco::Decoder dec;
   auto result = dec.DecodeMeshFromBuffer(&in);
-  if (!result.ok()) throw OutputError(doc.name, "", std::string("Draco decoding failed: ") + result.status().error_msg());
+  if (!result.ok())
+    throw OutputError(doc.name, "", std::string("Draco decoding failed: ") + result.status().error_msg());
   std::unique_ptr<draco::Mesh> out = std::move(result).value();
   const draco::PointAttribute* dp = out->GetNamedAttribute(draco::GeometryAttribute::POSITION);
   const draco::PointAttribute* di = out->GetNamedAttribute(draco::GeometryAttribute::GENERIC);
@@ -77,7 +79,8 @@ Rewrite draco_rewrite(const Document& doc, const std::vector<double>& positions,
   faces.reserve(3 * out->num_faces());
   std::size_t collapsed = 0;
   auto same = [&](std::uint32_t a, std::uint32_t b) {
-    return fresh[3 * std::size_t(a)] == fresh[3 * std::size_t(b)] && fresh[3 * std::size_t(a) + 1] == fresh[3 * std::size_t(b) + 1] &&
+    return fresh[3 * std::size_t(a)] == fresh[3 * std::size_t(b)] &&
+           fresh[3 * std::size_t(a) + 1] == fresh[3 * std::size_t(b) + 1] &&
            fresh[3 * std::size_t(a) + 2] == fresh[3 * std::size_t(b) + 2];
   };
   for (draco::FaceIndex f(0); f < out->num_faces(); ++f) {
@@ -91,8 +94,10 @@ Rewrite draco_rewrite(const Document& doc, const std::vector<double>& positions,
     }
     faces.insert(faces.end(), {a, b, c});
   }
-  rep.integers = {{"position_bits", std::uint64_t(o.position_bits)}, {"encoded_bytes", buffer.size()},
-                  {"faces_after", faces.size() / 3}, {"collapsed_faces_removed", collapsed}};
+  rep.integers = {{"position_bits", std::uint64_t(o.position_bits)},
+                  {"encoded_bytes", buffer.size()},
+                  {"faces_after", faces.size() / 3},
+                  {"collapsed_faces_removed", collapsed}};
   return rewrite_from_welded_faces(doc, faces, fresh);
 }
 

@@ -150,7 +150,8 @@ VertexAdjacency vertex_adjacency(const Mesh& mesh) {
   std::vector<std::uint32_t> raw_offsets(n + 1, 0);
   for (std::size_t i = 0; i < 3 * nf; ++i) {
     if (mesh.faces[i] >= n)
-      throw InputError("", "face " + std::to_string(i / 3), "vertex index " + std::to_string(mesh.faces[i]) + " out of range");
+      throw InputError("", "face " + std::to_string(i / 3),
+                       "vertex index " + std::to_string(mesh.faces[i]) + " out of range");
     raw_offsets[mesh.faces[i] + 1] += 2;
   }
   for (std::size_t v = 0; v < n; ++v) raw_offsets[v + 1] += raw_offsets[v];
@@ -242,7 +243,8 @@ double add_noise(Mesh& mesh, const NoiseOptions& o, const std::string& file) {
   double l = 0;
   if (o.relative_to == NoiseScale::edge) {
     l = mean_edge_length(mesh);
-    if (!(l > 0)) throw InputError(file, "", "noise relative to the edge length: the mesh has no edge of non-zero length");
+    if (!(l > 0))
+      throw InputError(file, "", "noise relative to the edge length: the mesh has no edge of non-zero length");
   } else {
     l = mean_centroid_distance(mesh);
     if (!(l > 0)) throw InputError(file, "", "noise relative to the centroid: all vertices coincide");
@@ -392,8 +394,8 @@ SimilarityTransform similarity(Mesh& mesh, const SimilarityOptions& o) {
 // ---- one attack as data ---------------------------------------------------------------------
 
 const char* attack_name(const Attack& attack) {
-  static const char* const names[] = {"noise", "taubin", "laplacian", "quantize",
-                                      "rotate", "scale", "translate", "similarity"};
+  static const char* const names[] = {"noise",  "taubin", "laplacian", "quantize",
+                                      "rotate", "scale",  "translate", "similarity"};
   return names[attack.index()];
 }
 
@@ -436,10 +438,12 @@ AttackReport apply_attack(Mesh& mesh, const Attack& attack, const std::string& f
   } else if (auto* si = std::get_if<SimilarityOptions>(&attack)) {
     const SimilarityTransform st = similarity(mesh, *si);
     const Affine& a = st.transform;
-    r.numbers = {{"min_scale", si->min_scale}, {"max_scale", si->max_scale}, {"translation", si->translation},
-                 {"scale", st.scale},          {"offset_x", a.offset[0]},    {"offset_y", a.offset[1]},
-                 {"offset_z", a.offset[2]},    {"quaternion_x", st.rotation[0]}, {"quaternion_y", st.rotation[1]},
-                 {"quaternion_z", st.rotation[2]}, {"quaternion_w", st.rotation[3]}};
+    r.numbers = {{"min_scale", si->min_scale},     {"max_scale", si->max_scale},
+                 {"translation", si->translation}, {"scale", st.scale},
+                 {"offset_x", a.offset[0]},        {"offset_y", a.offset[1]},
+                 {"offset_z", a.offset[2]},        {"quaternion_x", st.rotation[0]},
+                 {"quaternion_y", st.rotation[1]}, {"quaternion_z", st.rotation[2]},
+                 {"quaternion_w", st.rotation[3]}};
     r.integers = {{"seed", si->seed}};
   }
   return r;

@@ -117,7 +117,9 @@ Rewrite simplify_rewrite(const Document& doc, const std::vector<double>& positio
   Rewrite r = rewrite_from_welded_faces(doc, faces, positions);
   std::size_t edges = om.n_edges();
   rep.numbers = {{"ratio", o.ratio}};
-  rep.integers = {{"edges_before", edges0}, {"edges_after", edges}, {"faces_after", om.n_faces()},
+  rep.integers = {{"edges_before", edges0},
+                  {"edges_after", edges},
+                  {"faces_after", om.n_faces()},
                   {"nonmanifold_faces_left_out", refused}};
   return r;
 }

@@ -60,8 +60,7 @@ Rewrite crop(const Document& doc, const std::vector<double>& positions, const Cr
   Rewrite r;
   for (std::size_t s = 0; s < new_of.size(); ++s)
     if (new_of[s] == 0) new_of[s] = r.add_vertex({{std::uint32_t(s), 1.0}}, &sp[3 * s]);
-  for (std::uint32_t f : kept_faces)
-    r.add_face(new_of[sf[3 * f]], new_of[sf[3 * f + 1]], new_of[sf[3 * f + 2]], f);
+  for (std::uint32_t f : kept_faces) r.add_face(new_of[sf[3 * f]], new_of[sf[3 * f + 1]], new_of[sf[3 * f + 2]], f);
   std::size_t gone = 0;
   for (char x : removed) gone += std::size_t(x);
   rep.numbers = {{"fraction", o.fraction}, {"plane", d}};
@@ -82,7 +81,8 @@ Rewrite reorder(const Document& doc, const std::vector<double>& positions, const
   for (std::size_t i = nf; i > 1; --i) std::swap(forder[i - 1], forder[below(random_bits(o.seed, nv + nf - i), i)]);
   std::vector<std::uint32_t> new_of(nv);
   Rewrite r;
-  for (std::size_t i = 0; i < nv; ++i) new_of[order[i]] = r.add_vertex({{order[i], 1.0}}, &sp[3 * std::size_t(order[i])]);
+  for (std::size_t i = 0; i < nv; ++i)
+    new_of[order[i]] = r.add_vertex({{order[i], 1.0}}, &sp[3 * std::size_t(order[i])]);
   for (std::size_t i = 0; i < nf; ++i) {
     const std::size_t f = forder[i];
     const std::size_t rot = std::size_t(random_bits(o.seed, nv + nf + i) % 3);

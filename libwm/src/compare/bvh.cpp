@@ -253,9 +253,9 @@ void SurfaceBvh::build_node(const BuildInput& in, std::size_t node, std::size_t 
   // The centroids travel with the faces (no indirect look-up): the comparisons, hence the
   // permutation nth_element makes, are those of sorting face indices by their centroids.
   std::nth_element(items + begin, items + mid, items + end, [axis](const BuildItem& x, const BuildItem& y) {
-                     const float cx = x.centroid[axis], cy = y.centroid[axis];
-                     return cx != cy ? cx < cy : x.face < y.face;
-                   });
+    const float cx = x.centroid[axis], cy = y.centroid[axis];
+    return cx != cy ? cx < cy : x.face < y.face;
+  });
   nodes_[node].first = std::uint32_t(base);
   nodes_[node].count = 0;
   const std::size_t left_base = base + 2, right_base = left_base + descendants(*in.table, m / 2);
@@ -284,7 +284,8 @@ SurfaceBvh::SurfaceBvh(const std::vector<double>& P, const std::vector<std::uint
   UninitializedArray<BuildItem> items(nf);
   detail::parallel_for(nf, [&](std::size_t f) {
     for (std::size_t k = 0; k < 3; ++k)
-      items[f].centroid[k] = static_cast<float>((P[3 * F[3 * f] + k] + P[3 * F[3 * f + 1] + k]) + P[3 * F[3 * f + 2] + k]);
+      items[f].centroid[k] =
+          static_cast<float>((P[3 * F[3 * f] + k] + P[3 * F[3 * f + 1] + k]) + P[3 * F[3 * f + 2] + k]);
     items[f].face = std::uint32_t(f);
   });
   std::vector<std::pair<std::size_t, std::size_t>> table;

@@ -64,7 +64,7 @@ public:
   struct Closest {
     std::array<double, 3> point{};
     std::array<double, 3> normal{};  // unit normal of its triangle (zero if degenerate)
-    double squared = 0.0;  // squared distance; +∞ when there is none
+    double squared = 0.0;            // squared distance; +∞ when there is none
   };
   // The closest point of the surface to p, searched within √max_squared only (a far point visits
   // most of the tree): squared = +∞ when there is none. Among triangles at the same distance,

@@ -91,8 +91,8 @@ std::vector<double> cumulative_face_area(const Mesh& mesh) {
   return area;
 }
 
-std::array<double, 3> surface_sample(const Mesh& mesh, const std::vector<double>& cum, std::size_t i,
-                                     std::size_t count, std::uint64_t seed) {
+std::array<double, 3> surface_sample(const Mesh& mesh, const std::vector<double>& cum, std::size_t i, std::size_t count,
+                                     std::uint64_t seed) {
   const double total = cum.back();
   const double u0 = unit_from_bits(random_bits(seed, 3 * std::uint64_t(i)));
   const double r1 = unit_from_bits(random_bits(seed, 3 * std::uint64_t(i) + 1));
@@ -109,7 +109,8 @@ std::array<double, 3> surface_sample(const Mesh& mesh, const std::vector<double>
   const double* c = &P[3 * mesh.faces[3 * f + 2]];
   const double s = std::sqrt(r1);
   const double wa = 1.0 - s, wb = s * (1.0 - r2), wc = s * r2;
-  return {(wa * a[0] + wb * b[0]) + wc * c[0], (wa * a[1] + wb * b[1]) + wc * c[1], (wa * a[2] + wb * b[2]) + wc * c[2]};
+  return {(wa * a[0] + wb * b[0]) + wc * c[0], (wa * a[1] + wb * b[1]) + wc * c[1],
+          (wa * a[2] + wb * b[2]) + wc * c[2]};
 }
 
 namespace {
@@ -132,7 +133,8 @@ OneSidedDistance sampled_distance(const Mesh& from, const std::vector<double>& c
 
 // The vertices of `from`: every vertex is measured (for heat maps); those of a face also enter
 // r's max.
-void vertex_distance(const Mesh& from, const TriangleBvh& to, OneSidedDistance& r, std::vector<double>* vertex_distances) {
+void vertex_distance(const Mesh& from, const TriangleBvh& to, OneSidedDistance& r,
+                     std::vector<double>* vertex_distances) {
   const std::size_t nv = from.num_vertices();
   std::vector<std::uint8_t> used(nv, 0);
   for (std::uint32_t v : from.faces) used[v] = 1;
@@ -184,9 +186,8 @@ struct Reference {
 void displacement(const Mesh& a, const Mesh& b, Comparison& r) {
   const std::size_t n = a.num_vertices();
   r.vertex_values.assign(n, 0.0);
-  detail::parallel_for(n, [&](std::size_t v) {
-    r.vertex_values[v] = std::sqrt(squared_to(&a.positions[3 * v], &b.positions[3 * v]));
-  });
+  detail::parallel_for(
+      n, [&](std::size_t v) { r.vertex_values[v] = std::sqrt(squared_to(&a.positions[3 * v], &b.positions[3 * v])); });
   Acc d = detail::parallel_sum<Acc>(n, [&](std::size_t v) {
     const double x = r.vertex_values[v];
     return Acc{x, x * x, x};
@@ -310,12 +311,13 @@ std::vector<std::uint8_t> heatmap_ply(const Mesh& mesh, const std::vector<double
   double top = 0;
   for (std::size_t v = 0; v < nv && v < values.size(); ++v)
     if (std::isfinite(values[v])) top = std::max(top, values[v]);
-  std::string header = "ply\nformat binary_little_endian 1.0\ncomment wm-compare heat map: quality = distance, "
-                       "colour ramp blue (0) - green - red (" + std::to_string(top) + ")\nelement vertex " +
-                       std::to_string(nv) +
-                       "\nproperty double x\nproperty double y\nproperty double z\nproperty float quality\n"
-                       "property uchar red\nproperty uchar green\nproperty uchar blue\nelement face " +
-                       std::to_string(nf) + "\nproperty list uchar int vertex_indices\nend_header\n";
+  std::string header =
+      "ply\nformat binary_little_endian 1.0\ncomment wm-compare heat map: quality = distance, "
+      "colour ramp blue (0) - green - red (" +
+      std::to_string(top) + ")\nelement vertex " + std::to_string(nv) +
+      "\nproperty double x\nproperty double y\nproperty double z\nproperty float quality\n"
+      "property uchar red\nproperty uchar green\nproperty uchar blue\nelement face " +
+      std::to_string(nf) + "\nproperty list uchar int vertex_indices\nend_header\n";
   std::vector<std::uint8_t> out(header.begin(), header.end());
   out.reserve(out.size() + nv * 31 + nf * 13);
   for (std::size_t v = 0; v < nv; ++v) {

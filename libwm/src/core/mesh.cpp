@@ -12,20 +12,20 @@ void validate_mesh(const Mesh& mesh, const std::string& file) {
   const std::size_t nv = mesh.num_vertices();
   for (std::size_t i = 0; i < mesh.positions.size(); ++i)
     if (!std::isfinite(mesh.positions[i]))
-      throw InputError(file, "vertex " + std::to_string(i / 3),
-                       std::string("coordinate ") + "xyz"[i % 3] + " is " +
-                           (std::isnan(mesh.positions[i]) ? "NaN" : "infinite"));
+      throw InputError(
+          file, "vertex " + std::to_string(i / 3),
+          std::string("coordinate ") + "xyz"[i % 3] + " is " + (std::isnan(mesh.positions[i]) ? "NaN" : "infinite"));
   for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
     const std::uint32_t* t = &mesh.faces[3 * f];
     for (int k = 0; k < 3; ++k)
       if (t[k] >= nv)
-        throw InputError(file, "face " + std::to_string(f),
-                         "vertex index " + std::to_string(t[k]) + " is out of range (" + std::to_string(nv) +
-                             " vertices)");
+        throw InputError(
+            file, "face " + std::to_string(f),
+            "vertex index " + std::to_string(t[k]) + " is out of range (" + std::to_string(nv) + " vertices)");
     if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2])
-      throw InputError(file, "face " + std::to_string(f),
-                       "degenerate face (vertex " + std::to_string(t[0] == t[1] || t[0] == t[2] ? t[0] : t[1]) +
-                           " repeated)");
+      throw InputError(
+          file, "face " + std::to_string(f),
+          "degenerate face (vertex " + std::to_string(t[0] == t[1] || t[0] == t[2] ? t[0] : t[1]) + " repeated)");
   }
 }
 

@@ -27,10 +27,8 @@ constexpr Taylor make_taylor() {
   for (int n = 0; n < 20; ++n) {
     if (n > 0) f *= double(n);
     double term = ((n / 2) % 2 == 0 ? 1.0 : -1.0) / f;
-    if (n % 2 == 0)
-      t.cos[n / 2] = term;
-    else
-      t.sin[n / 2] = term;
+    if (n % 2 == 0) t.cos[n / 2] = term;
+    else t.sin[n / 2] = term;
   }
   return t;
 }
@@ -107,10 +105,22 @@ void portable_sincos_turns(double t, double& s, double& c) noexcept {
   for (int k = 8; k >= 1; --k) pc = kTaylor.cos[k] + z * pc;
   double cr = 1.0 + z * pc;
   switch (int(q)) {
-    case 0: s = sr; c = cr; break;
-    case 1: s = cr; c = -sr; break;
-    case 2: s = -sr; c = -cr; break;
-    default: s = -cr; c = sr; break;
+    case 0:
+      s = sr;
+      c = cr;
+      break;
+    case 1:
+      s = cr;
+      c = -sr;
+      break;
+    case 2:
+      s = -sr;
+      c = -cr;
+      break;
+    default:
+      s = -cr;
+      c = sr;
+      break;
   }
   // Keep exact zeros positive (−0 would print as "-0" in text formats).
   if (s == 0) s = 0.0;

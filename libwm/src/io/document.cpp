@@ -47,14 +47,15 @@ Document read_document(std::vector<std::uint8_t> bytes, const std::string& name,
     case Format::stl: io::read_stl(doc); break;
     case Format::gltf:
     case Format::glb: io::read_gltf(doc, options); break;
-    case Format::wmc:
-      throw InputError(name, "", "this is a .wmc stream, not a mesh file");
+    case Format::wmc: throw InputError(name, "", "this is a .wmc stream, not a mesh file");
     case Format::unknown:
       if (const char* what = io::foreign_signature(doc.bytes.data(), doc.bytes.size()))
-        throw InputError(name, "byte 0", std::string("not a mesh file: ") + what +
-                                             " (expected OBJ, PLY, OFF, STL, glTF, GLB or .wmc)");
-      if (format_from_extension(name) == Format::wmc) throw InputError(name, "byte 0", "not a .wmc stream (wrong magic)");
-      throw InputError(name, "", "not a mesh file: unrecognised format (expected OBJ, PLY, OFF, STL, glTF, GLB or .wmc)");
+        throw InputError(name, "byte 0",
+                         std::string("not a mesh file: ") + what + " (expected OBJ, PLY, OFF, STL, glTF, GLB or .wmc)");
+      if (format_from_extension(name) == Format::wmc)
+        throw InputError(name, "byte 0", "not a .wmc stream (wrong magic)");
+      throw InputError(name, "",
+                       "not a mesh file: unrecognised format (expected OBJ, PLY, OFF, STL, glTF, GLB or .wmc)");
   }
   validate_mesh(doc.mesh, name);
   return doc;
@@ -64,7 +65,9 @@ Document read_document_file(const std::string& path) {
   ReadOptions options;
   if (path != "-") {
     auto slash = path.find_last_of('/');
-    options.base_dir = slash == std::string::npos ? std::string(".") : slash == 0 ? std::string("/") : path.substr(0, slash);
+    options.base_dir = slash == std::string::npos ? std::string(".")
+                       : slash == 0               ? std::string("/")
+                                                  : path.substr(0, slash);
   }
   return read_document(read_file_bytes(path), path == "-" ? "<stdin>" : path, options);
 }
@@ -73,8 +76,8 @@ Output write_document(const Document& doc, const std::vector<double>& positions,
   if (positions.size() != doc.mesh.positions.size())
     throw Error(doc.name, "", "internal: position count does not match the document");
   Format target = options.format == Format::unknown ? doc.format : options.format;
-  bool gltf_family = (doc.format == Format::gltf || doc.format == Format::glb) &&
-                     (target == Format::gltf || target == Format::glb);
+  bool gltf_family =
+      (doc.format == Format::gltf || doc.format == Format::glb) && (target == Format::gltf || target == Format::glb);
   if (target == doc.format || gltf_family) {
     switch (doc.format) {
       case Format::obj: return io::write_obj(doc, positions);

@@ -84,8 +84,8 @@ bool looks_like_obj(const std::uint8_t* d, std::size_t n) {
 
 namespace io {
 bool opens_obj(std::string_view keyword) {
-  static const char* const keywords[] = {"v", "vt", "vn", "vp", "f", "l", "p", "o", "g", "s",
-                                         "mtllib", "usemtl", "usemap", "maplib", "cstype", "deg"};
+  static const char* const keywords[] = {"v", "vt", "vn",     "vp",     "f",      "l",      "p",      "o",
+                                         "g", "s",  "mtllib", "usemtl", "usemap", "maplib", "cstype", "deg"};
   for (const char* k : keywords)
     if (keyword == k) return true;
   return false;
@@ -110,12 +110,18 @@ const char* foreign_signature(const std::uint8_t* d, std::size_t n) {
       {"PK\x05\x06", 4, "a ZIP archive"},
       {"\x1f\x8b", 2, "a gzip file"},
       {"BZh", 3, "a bzip2 file"},
-      {"\xfd" "7zXZ", 6, "an xz file"},
+      {"\xfd"
+       "7zXZ",
+       6, "an xz file"},
       {"7z\xbc\xaf\x27\x1c", 6, "a 7-Zip archive"},
       {"\x28\xb5\x2f\xfd", 4, "a zstd file"},
       {"%PDF", 4, "a PDF document"},
-      {"\x7f" "ELF", 4, "an ELF program"},
-      {"\x00\x00\x00\x0c" "jP  ", 8, "a JPEG 2000 image"},
+      {"\x7f"
+       "ELF",
+       4, "an ELF program"},
+      {"\x00\x00\x00\x0c"
+       "jP  ",
+       8, "a JPEG 2000 image"},
   };
   for (const auto& k : kKnown)
     if (n >= k.length && std::memcmp(d, k.magic, k.length) == 0) return k.what;
@@ -151,8 +157,7 @@ Format detect_format(const std::uint8_t* d, std::size_t n) {
   {
     std::size_t k = 0;
     while (k < m && k < 6 && std::strchr("STCN4n", t[k]) && t[k] != 0) ++k;
-    if (k + 3 <= m && std::memcmp(t + k, "OFF", 3) == 0 && (k + 3 == m || std::isspace(t[k + 3])))
-      return Format::off;
+    if (k + 3 <= m && std::memcmp(t + k, "OFF", 3) == 0 && (k + 3 == m || std::isspace(t[k + 3]))) return Format::off;
   }
   if (looks_like_obj(d, n)) return Format::obj;
   // A binary STL that is truncated (or padded by less than one facet) does not match its facet

@@ -43,9 +43,9 @@ bool opens_obj(std::string_view keyword);
 const char* foreign_signature(const std::uint8_t* data, std::size_t size);
 
 Output write_plain_obj(const Mesh& mesh);
-Output write_plain_ply(const Mesh& mesh);   // binary little endian, double coordinates
+Output write_plain_ply(const Mesh& mesh);  // binary little endian, double coordinates
 Output write_plain_off(const Mesh& mesh);
-Output write_plain_stl(const Mesh& mesh);   // binary
+Output write_plain_stl(const Mesh& mesh);                  // binary
 Output write_plain_gltf(const Mesh& mesh, Format format);  // gltf (data URI buffer) or glb
 
 }  // namespace wm::io

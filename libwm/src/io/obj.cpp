@@ -159,11 +159,11 @@ bool parse_corner(std::string_view t, long long& v) {
 }
 
 bool is_known_keyword(std::string_view k) {
-  static const char* const known[] = {"vt", "vn", "vp", "l", "p", "o", "g", "s", "mtllib", "usemtl", "usemap",
-                                      "maplib", "cstype", "deg", "bmat", "step", "curv", "curv2", "surf", "parm",
-                                      "trim", "hole", "scrv", "sp", "end", "con", "mg", "bevel", "c_interp",
-                                      "d_interp", "lod", "shadow_obj", "trace_obj", "ctech", "stech", "call",
-                                      "csh", "res"};
+  static const char* const known[] = {
+      "vt",     "vn",         "vp",        "l",     "p",     "o",    "g",    "s",     "mtllib",   "usemtl",
+      "usemap", "maplib",     "cstype",    "deg",   "bmat",  "step", "curv", "curv2", "surf",     "parm",
+      "trim",   "hole",       "scrv",      "sp",    "end",   "con",  "mg",   "bevel", "c_interp", "d_interp",
+      "lod",    "shadow_obj", "trace_obj", "ctech", "stech", "call", "csh",  "res"};
   for (const char* s : known)
     if (k == s) return true;
   return false;
@@ -188,7 +188,8 @@ struct ObjReader {
       double x;
       if (!parse_double(t, x)) throw fail(st.arg_line[k], "'" + std::string(t) + "' is not a number");
       if (!std::isfinite(x))
-        throw fail(st.arg_line[k], std::string("coordinate ") + "xyz"[k] + " is " + (std::isnan(x) ? "NaN" : "infinite"));
+        throw fail(st.arg_line[k],
+                   std::string("coordinate ") + "xyz"[k] + " is " + (std::isnan(x) ? "NaN" : "infinite"));
       doc.mesh.positions.push_back(x);
       layout->add(static_cast<std::size_t>(t.data() - reinterpret_cast<const char*>(doc.bytes.data())), t.size());
     }
@@ -222,7 +223,8 @@ struct ObjReader {
     }
     if (poly.size() < 3)
       throw fail(st.line, "face has " + std::to_string(poly.size()) + " vertices (at least 3 needed)");
-    if (has_repeated_index(poly.data(), poly.size(), scratch)) throw fail(st.line, "degenerate face (a vertex is repeated)");
+    if (has_repeated_index(poly.data(), poly.size(), scratch))
+      throw fail(st.line, "degenerate face (a vertex is repeated)");
     append_fan(doc.mesh.faces, poly.data(), poly.size());
   }
 
@@ -321,7 +323,8 @@ ObjSource scan_source(const Document& doc) {
         src.state_of_face.push_back(it->second);
         for (int q = 0; q < 2; ++q) {
           const std::size_t n = src.lists[q].size();
-          src.corner[q].push_back({corner_part(a[0], q + 1, n), corner_part(a[c - 1], q + 1, n), corner_part(a[c], q + 1, n)});
+          src.corner[q].push_back(
+              {corner_part(a[0], q + 1, n), corner_part(a[c - 1], q + 1, n), corner_part(a[c], q + 1, n)});
         }
       }
     } else if (kw == "vt" || kw == "vn") {
@@ -370,7 +373,9 @@ struct ObjFaceWriter {
   std::size_t faces_without[2] = {0, 0};
   std::vector<std::uint8_t> text;
 
-  ObjFaceWriter(const Document& d, const Rewrite& rw, ObjSource& s) : doc(d), r(rw), src(s) { unique_entries(d, s, unique_of); }
+  ObjFaceWriter(const Document& d, const Rewrite& rw, ObjSource& s) : doc(d), r(rw), src(s) {
+    unique_entries(d, s, unique_of);
+  }
 
   // The entry of list q for the corner of new vertex v in new face f (origin face of), a new
   // interpolated one if needed; -1 if a source term has no entry.
@@ -504,9 +509,10 @@ Output rewrite_obj(const Document& doc, const Rewrite& r) {
   // 4. What was lost.
   for (int q = 0; q < 2; ++q)
     if (faces.faces_without[q] > 0)
-      out.warnings.push_back(doc.name + ": " + std::to_string(faces.faces_without[q]) + " OBJ face(s) lose their " +
-                             (q == 0 ? "texture coordinates" : "normals") +
-                             " (a new corner is not a combination of its origin face's corners or of seamless vertices)");
+      out.warnings.push_back(
+          doc.name + ": " + std::to_string(faces.faces_without[q]) + " OBJ face(s) lose their " +
+          (q == 0 ? "texture coordinates" : "normals") +
+          " (a new corner is not a combination of its origin face's corners or of seamless vertices)");
   if (src.dropped_l > 0)
     out.warnings.push_back(doc.name + ": " + std::to_string(src.dropped_l) +
                            " OBJ line/point elements (l, p) are dropped by a topology change");

@@ -25,9 +25,9 @@ struct Span {
 
 // What the reader records for the writer and the rewrite (one grammar: neither re-parses).
 struct OffLayout : TextLayout {
-  std::string_view keyword;         // "OFF", "COFF", … (a view into the document's bytes)
-  std::vector<Span> vertex_extra;   // per vertex: the numbers after x y z
-  std::vector<Span> face_extra;     // per mesh face (fan triangle): its polygon's colour
+  std::string_view keyword;        // "OFF", "COFF", … (a view into the document's bytes)
+  std::vector<Span> vertex_extra;  // per vertex: the numbers after x y z
+  std::vector<Span> face_extra;    // per mesh face (fan triangle): its polygon's colour
 };
 
 inline bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f' || c == '\n'; }
@@ -109,7 +109,8 @@ void read_off(Document& doc) {
 
   // Header keyword.
   if (!in.next() || !in.token(t)) throw InputError(file, at_line(1), "missing OFF header");
-  if (t.size() < 3 || t.substr(t.size() - 3) != "OFF") throw fail("expected an OFF header, found '" + std::string(t) + "'");
+  if (t.size() < 3 || t.substr(t.size() - 3) != "OFF")
+    throw fail("expected an OFF header, found '" + std::string(t) + "'");
   const std::string_view header = t;
   const std::string_view prefix = t.substr(0, t.size() - 3);
   bool ndim = false;
@@ -118,8 +119,7 @@ void read_off(Document& doc) {
     if (prefix.substr(i, 2) == "ST") i += 2;
     if (i < prefix.size() && prefix[i] == 'C') ++i;
     if (i < prefix.size() && prefix[i] == 'N') ++i;
-    if (i < prefix.size() && prefix[i] == '4')
-      throw fail("4OFF (homogeneous coordinates) is not supported");
+    if (i < prefix.size() && prefix[i] == '4') throw fail("4OFF (homogeneous coordinates) is not supported");
     if (i < prefix.size() && prefix[i] == 'n') {
       ndim = true;
       ++i;

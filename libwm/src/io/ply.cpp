@@ -269,7 +269,7 @@ struct FaceSink {
       if (i < poly.size() && poly[i] != kRestart) continue;
       for (std::size_t j = start; j + 2 < i; ++j) {
         std::uint32_t a = poly[j], b = poly[j + 1], c = poly[j + 2];
-        if ((j - start) & 1) std::swap(a, b);  // every other triangle is reversed
+        if ((j - start) & 1) std::swap(a, b);      // every other triangle is reversed
         if (a == b || b == c || a == c) continue;  // joins strips; not a face
         faces.push_back(a);
         faces.push_back(b);
@@ -299,10 +299,17 @@ struct PlyBinaryLayout : detail::SourceLayout {
 
 // One pass over the data of a binary PLY, element by element, in named steps.
 class BinaryReader {
- public:
+public:
   BinaryReader(Document& doc, const Header& h, const Plan& plan)
-      : doc_(doc), d_(doc.bytes.data()), size_(doc.bytes.size()), big_(h.encoding == Encoding::big), h_(h),
-        plan_(plan), sink_{doc.mesh.faces, {}, {}}, pos_(h.data), layout_(std::make_shared<PlyBinaryLayout>()) {
+      : doc_(doc),
+        d_(doc.bytes.data()),
+        size_(doc.bytes.size()),
+        big_(h.encoding == Encoding::big),
+        h_(h),
+        plan_(plan),
+        sink_{doc.mesh.faces, {}, {}},
+        pos_(h.data),
+        layout_(std::make_shared<PlyBinaryLayout>()) {
     layout_->big = big_;
     layout_->count = plan.nv;
     const Element& ve = h.elements[static_cast<std::size_t>(plan.vertex)];
@@ -331,7 +338,7 @@ class BinaryReader {
     doc_.layout = std::move(layout_);
   }
 
- private:
+private:
   Document& doc_;
   const std::uint8_t* d_;
   std::size_t size_;
@@ -378,7 +385,8 @@ class BinaryReader {
           out[3 * v + std::size_t(k)] = f;
         }
       } else {
-        for (std::size_t v = 0; v < e.count; ++v, src += stride) out[3 * v + std::size_t(k)] = load_number(src, t, big_);
+        for (std::size_t v = 0; v < e.count; ++v, src += stride)
+          out[3 * v + std::size_t(k)] = load_number(src, t, big_);
       }
     }
     pos_ += static_cast<std::size_t>(e.count * stride);
@@ -461,7 +469,8 @@ class BinaryReader {
       std::memcpy(t, d_ + pos_ + 1, 12);
       for (int k = 0; k < 3; ++k)
         if ((is_signed && std::int32_t(t[k]) < 0) || t[k] >= plan_.nv)
-          throw index_out_of_range(e, i, is_signed ? std::int32_t(t[k]) : (long long)t[k], pos_ + 1 + 4 * std::size_t(k));
+          throw index_out_of_range(e, i, is_signed ? std::int32_t(t[k]) : (long long)t[k],
+                                   pos_ + 1 + 4 * std::size_t(k));
       if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2])
         throw InputError(doc_.name, item_place(e, i), "degenerate face (a vertex is repeated)");
       faces.insert(faces.end(), t, t + 3);
@@ -582,8 +591,7 @@ void read_ascii(Document& doc, const Header& h, const Plan& plan) {
     for (std::uint64_t i = 0; i < e.count; ++i) {
       auto need = [&](const Property& pr) {
         if (!in.next(t))
-          throw InputError(file, at_line(in.line),
-                           "file ends in " + item_place(e, i) + " (property " + pr.name + ")");
+          throw InputError(file, at_line(in.line), "file ends in " + item_place(e, i) + " (property " + pr.name + ")");
       };
       for (std::size_t j = 0; j < e.props.size(); ++j) {
         const Property& pr = e.props[j];
@@ -610,7 +618,8 @@ void read_ascii(Document& doc, const Header& h, const Plan& plan) {
         if (!parse_int64(t, n) || n < 0)
           throw InputError(file, at_line(in.line), "'" + std::string(t.substr(0, 40)) + "' is not a list length");
         if (static_cast<std::uint64_t>(n) > static_cast<std::uint64_t>(in.end - in.p))
-          throw InputError(file, at_line(in.line), "list length " + std::to_string(n) + " exceeds the rest of the file");
+          throw InputError(file, at_line(in.line),
+                           "list length " + std::to_string(n) + " exceeds the rest of the file");
         if (int(j) == list) sink.poly.clear();
         for (long long k = 0; k < n; ++k) {
           need(pr);
@@ -628,9 +637,9 @@ void read_ascii(Document& doc, const Header& h, const Plan& plan) {
             continue;
           }
           if (idx < 0 || static_cast<std::uint64_t>(idx) >= plan.nv)
-            throw InputError(file, at_line(in.line),
-                             "vertex index " + std::to_string(idx) + " is out of range (" + std::to_string(plan.nv) +
-                                 " vertices)");
+            throw InputError(
+                file, at_line(in.line),
+                "vertex index " + std::to_string(idx) + " is out of range (" + std::to_string(plan.nv) + " vertices)");
           sink.poly.push_back(static_cast<std::uint32_t>(idx));
         }
         if (int(j) == list) {
@@ -646,7 +655,8 @@ void read_ascii(Document& doc, const Header& h, const Plan& plan) {
                          "more values than element '" + e.name + "' declares (" + item_place(e, i) + ")");
     }
   }
-  if (in.next(t)) doc.warnings.push_back(file + ":" + at_line(in.line) + ": data after the last PLY element ignored and kept");
+  if (in.next(t))
+    doc.warnings.push_back(file + ":" + at_line(in.line) + ": data after the last PLY element ignored and kept");
   doc.layout = std::move(layout);
 }
 
@@ -723,7 +733,8 @@ void ascii_values(const Document& doc, const Header& h, std::vector<Values>& out
           continue;
         }
         long long n;
-        if (!in.next(t) || !parse_int64(t, n) || n < 0 || std::uint64_t(n) > std::uint64_t(in.end - in.p)) mismatch(doc);
+        if (!in.next(t) || !parse_int64(t, n) || n < 0 || std::uint64_t(n) > std::uint64_t(in.end - in.p))
+          mismatch(doc);
         v.vals.push_back(double(n));
         for (long long k = 0; k < n; ++k) v.vals.push_back(number());
       }
@@ -736,10 +747,8 @@ void ascii_values(const Document& doc, const Header& h, std::vector<Values>& out
 
 std::vector<Values> read_values(const Document& doc, const Header& h) {
   std::vector<Values> out(h.elements.size());
-  if (h.encoding == Encoding::ascii)
-    ascii_values(doc, h, out);
-  else
-    binary_values(doc, h, out);
+  if (h.encoding == Encoding::ascii) ascii_values(doc, h, out);
+  else binary_values(doc, h, out);
   return out;
 }
 
@@ -749,10 +758,8 @@ void read_ply(Document& doc) {
   const Header h = parse_header(doc);
   const Plan plan = make_plan(h, doc.name);
   doc.mesh = Mesh{};
-  if (h.encoding == Encoding::ascii)
-    read_ascii(doc, h, plan);
-  else
-    read_binary(doc, h, plan);
+  if (h.encoding == Encoding::ascii) read_ascii(doc, h, plan);
+  else read_binary(doc, h, plan);
   doc.welded_of_source.resize(plan.nv);
   std::iota(doc.welded_of_source.begin(), doc.welded_of_source.end(), 0u);
 }
@@ -806,9 +813,8 @@ Output write_plain_ply(const Mesh& mesh) {
   require_finite(mesh.positions, "<output>");
   const std::size_t nv = mesh.num_vertices(), nf = mesh.num_faces();
   std::string head = "ply\nformat binary_little_endian 1.0\ncomment written by wm\nelement vertex " +
-                     std::to_string(nv) +
-                     "\nproperty double x\nproperty double y\nproperty double z\nelement face " + std::to_string(nf) +
-                     "\nproperty list uchar uint vertex_indices\nend_header\n";
+                     std::to_string(nv) + "\nproperty double x\nproperty double y\nproperty double z\nelement face " +
+                     std::to_string(nf) + "\nproperty list uchar uint vertex_indices\nend_header\n";
   Output out;
   std::vector<std::uint8_t>& o = out.bytes;
   o.resize(head.size() + 24 * nv + 13 * nf);
@@ -830,10 +836,10 @@ bool ply_type_from_name(std::string_view n, PlyType& t) {
   static const struct {
     const char* name;
     Ty type;
-  } names[] = {{"char", PlyType::i8},     {"int8", PlyType::i8},     {"uchar", PlyType::u8},  {"uint8", PlyType::u8},
-               {"short", PlyType::i16},   {"int16", PlyType::i16},   {"ushort", PlyType::u16}, {"uint16", PlyType::u16},
-               {"int", PlyType::i32},     {"int32", PlyType::i32},   {"uint", PlyType::u32},  {"uint32", PlyType::u32},
-               {"float", PlyType::f32},   {"float32", PlyType::f32}, {"double", PlyType::f64}, {"float64", PlyType::f64}};
+  } names[] = {{"char", PlyType::i8},   {"int8", PlyType::i8},     {"uchar", PlyType::u8},   {"uint8", PlyType::u8},
+               {"short", PlyType::i16}, {"int16", PlyType::i16},   {"ushort", PlyType::u16}, {"uint16", PlyType::u16},
+               {"int", PlyType::i32},   {"int32", PlyType::i32},   {"uint", PlyType::u32},   {"uint32", PlyType::u32},
+               {"float", PlyType::f32}, {"float32", PlyType::f32}, {"double", PlyType::f64}, {"float64", PlyType::f64}};
   for (const auto& e : names)
     if (n == e.name) {
       t = e.type;

@@ -36,8 +36,8 @@ struct Element {
   std::size_t line = 0;  // header line (1: "ply")
   // Smallest number of bytes (binary) one item can take.
   std::uint64_t min_bytes() const;
-  bool fixed_size() const;         // no list property
-  int find(const char* n) const;   // index of the property called n, or -1
+  bool fixed_size() const;        // no list property
+  int find(const char* n) const;  // index of the property called n, or -1
 };
 
 enum class Encoding { ascii, little, big };

@@ -21,9 +21,9 @@
 namespace wm::io {
 namespace {
 
-using ply::Ty;
 using ply::Property;
 using ply::size_of;
+using ply::Ty;
 
 // An element of the source: its declaration, from the reader's header, and its values, read with
 // the reader's grammar (io/ply.hpp).
@@ -57,13 +57,41 @@ void put_binary(std::vector<std::uint8_t>& o, Ty t, double v, bool big) {
   std::uint8_t b[8];
   const std::size_t n = size_of(t);
   switch (t) {
-    case Ty::i8: { auto x = std::int8_t(v); std::memcpy(b, &x, 1); break; }
-    case Ty::u8: { auto x = std::uint8_t(v); std::memcpy(b, &x, 1); break; }
-    case Ty::i16: { auto x = std::int16_t(v); std::memcpy(b, &x, 2); break; }
-    case Ty::u16: { auto x = std::uint16_t(v); std::memcpy(b, &x, 2); break; }
-    case Ty::i32: { auto x = std::int32_t(v); std::memcpy(b, &x, 4); break; }
-    case Ty::u32: { auto x = std::uint32_t(v); std::memcpy(b, &x, 4); break; }
-    case Ty::f32: { auto x = float(v); std::memcpy(b, &x, 4); break; }
+    case Ty::i8: {
+      auto x = std::int8_t(v);
+      std::memcpy(b, &x, 1);
+      break;
+    }
+    case Ty::u8: {
+      auto x = std::uint8_t(v);
+      std::memcpy(b, &x, 1);
+      break;
+    }
+    case Ty::i16: {
+      auto x = std::int16_t(v);
+      std::memcpy(b, &x, 2);
+      break;
+    }
+    case Ty::u16: {
+      auto x = std::uint16_t(v);
+      std::memcpy(b, &x, 2);
+      break;
+    }
+    case Ty::i32: {
+      auto x = std::int32_t(v);
+      std::memcpy(b, &x, 4);
+      break;
+    }
+    case Ty::u32: {
+      auto x = std::uint32_t(v);
+      std::memcpy(b, &x, 4);
+      break;
+    }
+    case Ty::f32: {
+      auto x = float(v);
+      std::memcpy(b, &x, 4);
+      break;
+    }
     case Ty::f64: std::memcpy(b, &v, 8); break;
   }
   for (std::size_t k = 0; k < n; ++k) o.push_back(big ? b[n - 1 - k] : b[k]);
@@ -120,11 +148,11 @@ struct PlyRewriter {
   const Document& doc;
   const Rewrite& r;
   Ply ply;
-  int vi = -1, fi = -1;                  // the vertex and face elements
-  const Element* old_face = nullptr;     // the source's face element, if any
-  Element fe;                            // the new face element's declaration
-  int li = -1;                           // its index list
-  std::vector<std::size_t> face_item;    // mesh face -> item of the face element, or kFromStrip
+  int vi = -1, fi = -1;                // the vertex and face elements
+  const Element* old_face = nullptr;   // the source's face element, if any
+  Element fe;                          // the new face element's declaration
+  int li = -1;                         // its index list
+  std::vector<std::size_t> face_item;  // mesh face -> item of the face element, or kFromStrip
   bool binary = false, big = false;
   Output out;
 
@@ -165,7 +193,8 @@ struct PlyRewriter {
         for (std::size_t j = 0; j <= n; ++j) {
           if (j < n && idx[j] >= 0) continue;
           for (std::size_t q = s0; q + 2 < j; ++q)
-            if (idx[q] != idx[q + 1] && idx[q + 1] != idx[q + 2] && idx[q] != idx[q + 2]) face_item.push_back(kFromStrip);
+            if (idx[q] != idx[q + 1] && idx[q + 1] != idx[q + 2] && idx[q] != idx[q + 2])
+              face_item.push_back(kFromStrip);
           s0 = j + 1;
         }
       }

@@ -77,7 +77,6 @@ void append_extras(std::vector<std::uint8_t>& o, const Rewrite& r, std::size_t i
   }
 }
 
-
 // Defined in io/gltf/rewrite.cpp.
 Output rewrite_gltf(const Document& doc, const Rewrite& r, const WriteOptions& options);
 std::vector<std::uint32_t> gltf_source_faces(const Document& doc);
@@ -99,7 +98,6 @@ void Rewrite::add_face(std::uint32_t a, std::uint32_t b, std::uint32_t c, std::u
 }
 
 namespace {
-
 
 void check(const Document& doc, const Rewrite& r) {
   const std::size_t ns = doc.welded_of_source.size(), nv = r.num_vertices(), nf = doc.mesh.num_faces();
@@ -157,8 +155,8 @@ Rewrite identity_rewrite(const Document& doc) {
 Output rewrite_document(const Document& doc, const Rewrite& r, const WriteOptions& options) {
   check(doc, r);
   const Format target = options.format == Format::unknown ? doc.format : options.format;
-  const bool gltf_family = (doc.format == Format::gltf || doc.format == Format::glb) &&
-                           (target == Format::gltf || target == Format::glb);
+  const bool gltf_family =
+      (doc.format == Format::gltf || doc.format == Format::glb) && (target == Format::gltf || target == Format::glb);
   if (target == doc.format || gltf_family) {
     switch (doc.format) {
       case Format::obj: return io::rewrite_obj(doc, r);

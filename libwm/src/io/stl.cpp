@@ -104,7 +104,6 @@ private:
   std::size_t count_ = 0;
 };
 
-
 void read_binary(Document& doc) {
   const std::vector<std::uint8_t>& d = doc.bytes;
   const std::string& file = doc.name;
@@ -190,7 +189,7 @@ bool keyword_is(std::string_view t, const char* kw) {
 
 // What the ASCII reader records for the writer and the rewrite (one grammar: neither re-parses).
 struct StlAsciiLayout : TextLayout {
-  std::vector<std::uint32_t> corners;  // per facet, its corner count (a polygon has more than 3)
+  std::vector<std::uint32_t> corners;          // per facet, its corner count (a polygon has more than 3)
   std::size_t solid_begin = 0, solid_end = 0;  // the first "solid NAME" line, without its newline
 };
 
@@ -268,9 +267,9 @@ void read_ascii(Document& doc) {
       doc.welded_of_source.push_back(v);
     }
     if (poly.size() < 3)
-      throw InputError(file, at_line(facet_line),
-                       "facet " + std::to_string(facet) + " has " + std::to_string(poly.size()) +
-                           " vertices (at least 3 needed)");
+      throw InputError(
+          file, at_line(facet_line),
+          "facet " + std::to_string(facet) + " has " + std::to_string(poly.size()) + " vertices (at least 3 needed)");
     if (has_repeated_index(poly.data(), poly.size(), scratch))
       throw InputError(file, at_line(facet_line),
                        "degenerate facet " + std::to_string(facet) + " (two corners at the same position)");
@@ -287,10 +286,8 @@ void read_ascii(Document& doc) {
 
 void read_stl(Document& doc) {
   doc.welded_of_source.clear();
-  if (is_binary_stl(doc.bytes))
-    read_binary(doc);
-  else
-    read_ascii(doc);
+  if (is_binary_stl(doc.bytes)) read_binary(doc);
+  else read_ascii(doc);
 }
 
 Output write_stl(const Document& doc, const std::vector<double>& positions) {

@@ -70,8 +70,7 @@ bool has_repeated_index(const std::uint32_t* idx, std::size_t n, std::vector<std
 
 Output patch_text(const Document& doc, const std::vector<double>& positions, const TextLayout& layout) {
   const std::size_t ns = layout.offset.size() / 3;
-  if (doc.welded_of_source.size() != ns)
-    throw Error(doc.name, "", "internal: text layout does not match the document");
+  if (doc.welded_of_source.size() != ns) throw Error(doc.name, "", "internal: text layout does not match the document");
   require_finite(positions, doc.name);
   const std::uint8_t* src = doc.bytes.data();
   Output out;
@@ -95,9 +94,9 @@ Output patch_text(const Document& doc, const std::vector<double>& positions, con
       if (layout.integer[k]) {
         const double r = std::round(nv);
         if (!(r >= layout.lo[k] && r <= layout.hi[k]))
-          throw OutputError(doc.name, at_item("vertex", s),
-                            std::string("new coordinate ") + "xyz"[k] +
-                                " is outside the range of the file's integer type");
+          throw OutputError(
+              doc.name, at_item("vertex", s),
+              std::string("new coordinate ") + "xyz"[k] + " is outside the range of the file's integer type");
         auto res = std::to_chars(buf, buf + sizeof buf, static_cast<long long>(r));
         o.insert(o.end(), buf, res.ptr);
       } else {

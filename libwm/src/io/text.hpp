@@ -31,8 +31,8 @@ bool parse_int64(std::string_view token, long long& value);
 // a PLY may declare z before x). integer[k] marks a coordinate whose declared type is an integer
 // (ASCII PLY): it is written rounded, and OutputError is thrown outside [lo[k], hi[k]].
 struct TextLayout : detail::SourceLayout {
-  std::vector<std::uint64_t> offset;   // 3 per source vertex
-  std::vector<std::uint32_t> length;   // 3 per source vertex
+  std::vector<std::uint64_t> offset;  // 3 per source vertex
+  std::vector<std::uint32_t> length;  // 3 per source vertex
   bool integer[3] = {false, false, false};
   double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
 

@@ -42,7 +42,8 @@ std::vector<char> closed_rings(std::size_t elements, const std::vector<std::uint
 SeamWeld weld_seams(const std::vector<double>& element_positions, const std::vector<std::size_t>& group_first,
                     const std::vector<std::uint32_t>& triangles) {
   const std::size_t n = element_positions.size() / 3;
-  if (element_positions.size() != 3 * n) throw std::invalid_argument("weld: positions do not hold 3 doubles per element");
+  if (element_positions.size() != 3 * n)
+    throw std::invalid_argument("weld: positions do not hold 3 doubles per element");
   for (std::uint32_t v : triangles)
     if (v >= n) throw std::invalid_argument("weld: a triangle index is out of range");
   for (std::size_t g = 0; g < group_first.size(); ++g)

@@ -20,8 +20,8 @@ static_assert(sizeof(double) == 8, "IEEE-754 binary64 required");
 namespace {
 
 constexpr std::uint8_t kMagic[8] = {0x89, 'W', 'M', 'C', '\r', '\n', 0x1a, '\n'};
-constexpr std::size_t kHeader = 16;    // magic, version, flags
-constexpr std::size_t kSum = 16;       // BLAKE2b-128 per section
+constexpr std::size_t kHeader = 16;  // magic, version, flags
+constexpr std::size_t kSum = 16;     // BLAKE2b-128 per section
 
 bool little_endian() {
   const std::uint16_t one = 1;
@@ -64,9 +64,9 @@ std::vector<std::uint8_t> encode_source(const Document& d) {
 
 // MESH (version 2): how the positions come back, then the positions only when they cannot be
 // recomputed. Faces and the welded map are the re-parsed source's, never stored.
-constexpr std::uint8_t kPositionsOfSource = 0;   // the source document's welded positions
-constexpr std::uint8_t kPositionsPosed = 1;      // the POSE applied to those
-constexpr std::uint8_t kPositionsStored = 2;     // stored
+constexpr std::uint8_t kPositionsOfSource = 0;     // the source document's welded positions
+constexpr std::uint8_t kPositionsPosed = 1;        // the POSE applied to those
+constexpr std::uint8_t kPositionsStored = 2;       // stored
 constexpr std::uint8_t kPositionsSynthesized = 3;  // synthesized from a level (u32) over the reference
 
 // COEF (version 2), per level: the reference's lazy analysis, or stored.
@@ -122,7 +122,8 @@ std::vector<std::uint8_t> encode_pose(const Pose& p) {
     w.u32(c.faces);
     // Flags: bit 0 sign unstable, 1 axes unstable, 2 quartic degenerate, 3-5 axis k's sign free.
     // Groups: bits 0-1 axis k+1 in axis k's eigenvalue cluster, bits 2-3 interchangeable with it.
-    std::uint8_t flags = std::uint8_t((c.sign_unstable ? 1 : 0) | (c.axes_unstable ? 2 : 0) | (c.quartic_degenerate ? 4 : 0));
+    std::uint8_t flags =
+        std::uint8_t((c.sign_unstable ? 1 : 0) | (c.axes_unstable ? 2 : 0) | (c.quartic_degenerate ? 4 : 0));
     std::uint8_t groups = 0;
     for (int k = 0; k < 3; ++k)
       if (c.sign_free[std::size_t(k)]) flags = std::uint8_t(flags | (8 << k));
@@ -169,7 +170,8 @@ std::vector<std::uint8_t> encode_hierarchy(const Hierarchy& h) {
 Hierarchy decode_hierarchy(detail::ByteReader& r, std::size_t nv) {
   Hierarchy h;
   h.num_vertices = r.u32();
-  if (h.num_vertices != nv) r.fail("hierarchy is for " + std::to_string(h.num_vertices) + " vertices, the mesh has " + std::to_string(nv));
+  if (h.num_vertices != nv)
+    r.fail("hierarchy is for " + std::to_string(h.num_vertices) + " vertices, the mesh has " + std::to_string(nv));
   std::uint64_t levels = r.u64();
   if (levels > 64) r.fail("implausible level count " + std::to_string(levels));
   for (std::uint64_t i = 0; i < levels; ++i) {
@@ -232,7 +234,9 @@ std::vector<std::uint8_t> encode_mark(const MarkRecord& m) {
 Pose decode_pose(detail::ByteReader& r, std::size_t nv) {
   Pose p;
   p.component = r.array<std::uint32_t>();
-  if (p.component.size() != nv) r.fail("component map has " + std::to_string(p.component.size()) + " entries for " + std::to_string(nv) + " vertices");
+  if (p.component.size() != nv)
+    r.fail("component map has " + std::to_string(p.component.size()) + " entries for " + std::to_string(nv) +
+           " vertices");
   std::uint64_t n = r.u64();
   const std::uint64_t record = 8 * (3 + 9 + 1 + 1 + 3 + 3 + 3) + 4 + 4 + 1 + 1;
   if (n > (1ull << 40) / record) r.fail("component count is implausible");
@@ -301,14 +305,16 @@ struct Sections {
 
 std::uint32_t read_header(const std::vector<std::uint8_t>& b, const std::string& name) {
   if (!little_endian()) throw Error(name, "", "the .wmc reader needs a little-endian host");
-  if (b.size() < 8 || std::memcmp(b.data(), kMagic, 8) != 0) throw InputError(name, "byte 0", "not a .wmc stream (wrong magic)");
+  if (b.size() < 8 || std::memcmp(b.data(), kMagic, 8) != 0)
+    throw InputError(name, "byte 0", "not a .wmc stream (wrong magic)");
   if (b.size() < kHeader) throw InputError(name, "byte 8", "truncated .wmc header");
   std::uint32_t version, flags;
   std::memcpy(&version, b.data() + 8, 4);
   std::memcpy(&flags, b.data() + 12, 4);
   if (version > kWmcVersion)
-    throw InputError(name, "byte 8", "stream version " + std::to_string(version) + " is newer than this wm reads (" +
-                                         std::to_string(kWmcVersion) + "); upgrade wm");
+    throw InputError(name, "byte 8",
+                     "stream version " + std::to_string(version) + " is newer than this wm reads (" +
+                         std::to_string(kWmcVersion) + "); upgrade wm");
   if (version == 0) throw InputError(name, "byte 8", "invalid stream version 0");
   if (flags != 0) throw InputError(name, "byte 12", "unknown header flags");
   return version;
@@ -332,7 +338,8 @@ MarkRecord decode_mark(detail::ByteReader& r) {
   m.n_phi = r.u32();
   m.pole_band_deg = r.f64();
   m.coefficients_marked = r.u64();
-  if (!(m.gamma >= 0 && std::isfinite(m.gamma)) || m.n_theta == 0 || m.n_phi == 0 || !(m.pole_band_deg >= 0 && m.pole_band_deg < 90))
+  if (!(m.gamma >= 0 && std::isfinite(m.gamma)) || m.n_theta == 0 || m.n_phi == 0 ||
+      !(m.pole_band_deg >= 0 && m.pole_band_deg < 90))
     r.fail("invalid marking parameters");
   return m;
 }
@@ -341,7 +348,8 @@ MarkRecord decode_mark(detail::ByteReader& r) {
 // Returns the offset of the next section.
 std::size_t read_section(const std::vector<std::uint8_t>& b, std::size_t pos, const std::string& name,
                          std::set<std::string>& seen, Sections& out) {
-  if (b.size() - pos < 12) throw InputError(name, at_byte(pos), "truncated stream: section header missing (no END section)");
+  if (b.size() - pos < 12)
+    throw InputError(name, at_byte(pos), "truncated stream: section header missing (no END section)");
   char tag[5] = {0, 0, 0, 0, 0};
   std::memcpy(tag, b.data() + pos, 4);
   std::uint64_t len;
@@ -409,7 +417,8 @@ void decode_mesh(detail::ByteReader& r, std::uint32_t version, Stream& s, const 
       s.positions = reference;
     } else if (kind == kPositionsSynthesized) {
       const std::uint32_t from = r.u32();
-      if (!s.hierarchy || from >= std::uint32_t(s.hierarchy->depth())) r.fail("synthesized from a level that does not exist");
+      if (!s.hierarchy || from >= std::uint32_t(s.hierarchy->depth()))
+        r.fail("synthesized from a level that does not exist");
       s.positions = synthesized_from(s, reference, int(from));
     } else if (kind == kPositionsStored) {
       s.positions = r.array<double>();
@@ -432,8 +441,9 @@ void decode_coefficients(detail::ByteReader& r, std::uint32_t version, Stream& s
   const std::uint64_t nl = r.u64();
   if (nl > 64) r.fail("implausible level count " + std::to_string(nl));
   if (nl != s.hierarchy->levels.size())
-    throw InputError(name, "section COEF", "coefficients for " + std::to_string(nl) + " levels, hierarchy has " +
-                                               std::to_string(s.hierarchy->levels.size()));
+    throw InputError(name, "section COEF",
+                     "coefficients for " + std::to_string(nl) + " levels, hierarchy has " +
+                         std::to_string(s.hierarchy->levels.size()));
   std::optional<Wavelets> analysed;
   for (std::uint64_t l = 0; l < nl; ++l) {
     const std::uint8_t kind = version == 1 ? kLevelStored : r.u8();
@@ -450,7 +460,8 @@ void decode_coefficients(detail::ByteReader& r, std::uint32_t version, Stream& s
     if (s.wavelets.levels[l].size() != 3 * s.hierarchy->levels[l].num_odd())
       throw InputError(name, "section COEF", "level " + std::to_string(l) + " has the wrong number of coefficients");
     for (double x : s.wavelets.levels[l])
-      if (!std::isfinite(x)) throw InputError(name, "section COEF", "level " + std::to_string(l) + " has a non-finite coefficient");
+      if (!std::isfinite(x))
+        throw InputError(name, "section COEF", "level " + std::to_string(l) + " has a non-finite coefficient");
   }
 }
 
@@ -484,7 +495,8 @@ Stream read_wmc(const std::vector<std::uint8_t>& b, const std::string& name) {
   }
   decode_mesh(*in.mesh, in.version, s, reference, name);
   // 3. The mark needs its level.
-  if (s.mark && !s.hierarchy) throw InputError(name, "section MARK", "a marked stream needs its HIER and COEF sections");
+  if (s.mark && !s.hierarchy)
+    throw InputError(name, "section MARK", "a marked stream needs its HIER and COEF sections");
   if (s.mark && (s.mark->level < 0 || s.mark->level >= s.hierarchy->depth()))
     throw InputError(name, "section MARK", "marked level " + std::to_string(s.mark->level) + " does not exist");
   return std::move(s);

@@ -119,7 +119,8 @@ std::vector<M3> pair_frames(const BaseSet& b) {
   for (std::size_t i = 0; i < u.size(); ++i) {
     double nearest = 4.0;  // the smallest angle to a vertex not on the same line
     for (std::size_t j = 0; j < u.size(); ++j)
-      if (j != i && u[i].cross(u[j]).norm() > kTie) nearest = std::min(nearest, std::acos(std::clamp(u[i].dot(u[j]), -1.0, 1.0)));
+      if (j != i && u[i].cross(u[j]).norm() > kTie)
+        nearest = std::min(nearest, std::acos(std::clamp(u[i].dot(u[j]), -1.0, 1.0)));
     for (std::size_t j = 0; j < u.size() && nearest < 4.0; ++j) {
       if (j == i || !(u[i].cross(u[j]).norm() > kTie)) continue;
       if (std::acos(std::clamp(u[i].dot(u[j]), -1.0, 1.0)) > nearest + kTie) continue;
@@ -165,7 +166,8 @@ std::vector<M3> sphere_frames(const BaseSet& b) {
 }
 
 // The base vertices of each component, with their valence in M^0.
-std::vector<BaseSet> base_sets(const Pose& pose, const std::vector<double>& y, const std::vector<std::uint32_t>& faces) {
+std::vector<BaseSet> base_sets(const Pose& pose, const std::vector<double>& y,
+                               const std::vector<std::uint32_t>& faces) {
   std::vector<std::uint32_t> valence(pose.component.size(), 0);
   for (std::uint32_t v : faces)
     if (v < valence.size()) ++valence[v];

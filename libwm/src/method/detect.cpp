@@ -62,7 +62,8 @@ std::vector<double> features(const Band& band) {
 }
 
 std::vector<std::uint32_t> band_cells(const Band& band, const MapOptions& map) {
-  if (band.points.size() % 3 != 0) throw std::invalid_argument("detect: band.points does not hold 3 doubles per coefficient");
+  if (band.points.size() % 3 != 0)
+    throw std::invalid_argument("detect: band.points does not hold 3 doubles per coefficient");
   std::vector<std::uint32_t> c(band.points.size() / 3);
   const double* pts = band.points.data();
   detail::parallel_for(c.size(), [&](std::size_t i) { c[i] = cell_of_point(pts + 3 * i, map); });
@@ -99,8 +100,7 @@ double bonferroni(double p_false, std::size_t tests) {
 
 Detector::Detector(const Band& band, const DetectOptions& options) : options_(options) {
   validate(options_);
-  if (band.points.size() != band.w.size())
-    throw std::invalid_argument("detect: band.points and band.w differ in size");
+  if (band.points.size() != band.w.size()) throw std::invalid_argument("detect: band.points and band.w differ in size");
   const std::vector<std::uint32_t> c = band_cells(band, options_.map);
   build(features(band, options_.feature, c), c);
 }

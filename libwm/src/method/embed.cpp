@@ -27,7 +27,8 @@ struct Tally {
 void check_band(const Band& band) {
   if (band.w.size() % 3 != 0) throw std::invalid_argument("embed: band.w does not hold 3 doubles per coefficient");
   if (band.points.size() != band.w.size()) throw std::invalid_argument("embed: band.points and band.w differ in size");
-  if (band.normals.size() != band.w.size()) throw std::invalid_argument("embed: band.normals and band.w differ in size");
+  if (band.normals.size() != band.w.size())
+    throw std::invalid_argument("embed: band.normals and band.w differ in size");
 }
 
 }  // namespace

@@ -76,23 +76,26 @@ CornerTable corner_table(const Work& w) {
     std::vector<std::uint32_t> fill(ct.start.begin(), ct.start.end() - 1);
     for (std::uint32_t c = 0; c < nc; ++c) ct.entry[fill[F[c]]++] = (std::uint64_t(F[nxt(c)]) << 32) | c;
   }
-  detail::parallel_for(nv, [&](std::size_t v) {
-    std::uint64_t* b = ct.entry.data() + ct.start[v];
-    const std::uint32_t n = ct.start[v + 1] - ct.start[v];
-    if (n > 16) {
-      std::sort(b, b + n);
-    } else {
-      for (std::uint32_t i = 1; i < n; ++i)  // a vertex has few corners: insertion sort
-        for (std::uint32_t j = i; j > 0 && b[j] < b[j - 1]; --j) std::swap(b[j], b[j - 1]);
-    }
-  }, 4096);
+  detail::parallel_for(
+      nv,
+      [&](std::size_t v) {
+        std::uint64_t* b = ct.entry.data() + ct.start[v];
+        const std::uint32_t n = ct.start[v + 1] - ct.start[v];
+        if (n > 16) {
+          std::sort(b, b + n);
+        } else {
+          for (std::uint32_t i = 1; i < n; ++i)  // a vertex has few corners: insertion sort
+            for (std::uint32_t j = i; j > 0 && b[j] < b[j - 1]; --j) std::swap(b[j], b[j - 1]);
+        }
+      },
+      4096);
   return ct;
 }
 
 // The twins of the half-edges leaving v (each corner is written by its own vertex only). False
 // on a non-manifold edge or an inconsistent orientation; with `error`, the message is set.
-bool match_twins(const Work& w, const CornerTable& ct, std::uint32_t v, bool name_faces, std::vector<std::uint32_t>& twin,
-                 std::string* error) {
+bool match_twins(const Work& w, const CornerTable& ct, std::uint32_t v, bool name_faces,
+                 std::vector<std::uint32_t>& twin, std::string* error) {
   const std::vector<std::uint64_t>& entry = ct.entry;
   const std::vector<std::uint32_t>& start = ct.start;
   for (std::uint32_t i = start[v]; i < start[v + 1];) {
@@ -172,9 +175,12 @@ Topology build_topology(const Work& w, bool name_faces) {
   const CornerTable ct = corner_table(w);
   t.twin.assign(w.faces.size(), kNone);
   std::atomic<bool> defect{false};
-  detail::parallel_for(nv, [&](std::size_t v) {
-    if (!match_twins(w, ct, u32(v), name_faces, t.twin, nullptr)) defect.store(true, std::memory_order_relaxed);
-  }, 4096);
+  detail::parallel_for(
+      nv,
+      [&](std::size_t v) {
+        if (!match_twins(w, ct, u32(v), name_faces, t.twin, nullptr)) defect.store(true, std::memory_order_relaxed);
+      },
+      4096);
   if (defect.load()) {
     for (std::uint32_t v = 0; v < nv; ++v)
       if (!match_twins(w, ct, v, name_faces, t.twin, &t.error)) return t;
@@ -182,10 +188,13 @@ Topology build_topology(const Work& w, bool name_faces) {
   t.fan.assign(nv, 0);
   t.nfaces.assign(nv, 0);
   std::vector<std::uint8_t> seen(w.faces.size(), 0);
-  detail::parallel_for(nv, [&](std::size_t v) {
-    t.nfaces[v] = ct.start[v + 1] - ct.start[v];
-    t.fan[v] = fan_flags(ct, u32(v), t.twin, seen);
-  }, 4096);
+  detail::parallel_for(
+      nv,
+      [&](std::size_t v) {
+        t.nfaces[v] = ct.start[v + 1] - ct.start[v];
+        t.fan[v] = fan_flags(ct, u32(v), t.twin, seen);
+      },
+      4096);
   return t;
 }
 
@@ -243,12 +252,9 @@ public:
   std::string describe(std::uint32_t v) const {
     const std::uint8_t f = t_->fan[v];
     std::string s = "vertex " + str(w_->orig[v]) + " (";
-    if (f & kClosedSingle)
-      s += "interior, valence " + str(t_->nfaces[v]);
-    else if (f & kOpenSingle)
-      s += "boundary, valence " + str(t_->nfaces[v] + 1);
-    else
-      s += "non-manifold, " + str(t_->nfaces[v]) + " faces";
+    if (f & kClosedSingle) s += "interior, valence " + str(t_->nfaces[v]);
+    else if (f & kOpenSingle) s += "boundary, valence " + str(t_->nfaces[v] + 1);
+    else s += "non-manifold, " + str(t_->nfaces[v]) + " faces";
     return s + ")";
   }
 
@@ -283,7 +289,8 @@ public:
       if (cov_stamp_[f] == st) return fail(face_name(f) + " would be both a central and a corner face");
       for (int k = 0; k < 3; ++k) {
         const std::uint32_t x = v[k];
-        if (lab_stamp_[x] == st && lab_[x] == kEven) return fail("vertex " + str(w_->orig[x]) + " would be both even and odd");
+        if (lab_stamp_[x] == st && lab_[x] == kEven)
+          return fail("vertex " + str(w_->orig[x]) + " would be both even and odd");
         if (!may_be_odd(x)) return fail(describe(x) + " would be an odd vertex");
       }
       for (int k = 0; k < 3; ++k) {
@@ -400,7 +407,8 @@ double mean_energy(const Hypothesis& h, const Work& w, const std::vector<double>
   if (h.odd.empty()) return 0.0;
   std::vector<double> e(h.odd.size());
   for (std::size_t i = 0; i < h.odd.size(); ++i) {
-    const Point m = point(P, w.orig[h.odd[i]]), p = point(P, w.orig[h.par[2 * i]]), q = point(P, w.orig[h.par[2 * i + 1]]);
+    const Point m = point(P, w.orig[h.odd[i]]), p = point(P, w.orig[h.par[2 * i]]),
+                q = point(P, w.orig[h.par[2 * i + 1]]);
     double s = 0.0;
     for (int k = 0; k < 3; ++k) {
       const double d = m[k] - 0.5 * (p[k] + q[k]);
@@ -460,7 +468,7 @@ std::array<double, 9> face_key(const Work& w, std::uint32_t f, const std::vector
 
 struct ComponentResult {
   bool ok = false;
-  std::string reason;   // strict failure, or relaxed note
+  std::string reason;  // strict failure, or relaxed note
   Hypothesis chosen;
   ComponentReport report;
 };
@@ -507,10 +515,10 @@ struct ComponentTask {
   const std::vector<double>& P;
   const HierarchyOptions& opt;
   int step;
-  std::uint32_t c;           // component number
-  const std::uint32_t* cf;   // its faces
-  std::uint32_t cn;          // how many
-  std::uint32_t cnv;         // its vertices
+  std::uint32_t c;                        // component number
+  const std::uint32_t* cf;                // its faces
+  std::uint32_t cn;                       // how many
+  std::uint32_t cnv;                      // its vertices
   std::vector<std::uint32_t>& dist;       // relaxed: BFS distance of faces from the boundary
   std::vector<std::uint32_t>& explained;  // relaxed: component whose kept labeling explains the face
 };
@@ -728,7 +736,8 @@ ComponentResult invert_component_relaxed(const ComponentTask& t, Crawler& crawle
   const HierarchyChoice* choice = find_choice(t.opt, t.step, t.c);
   if (cands.size() == 1 && !cands[0].anchored && !choice) {
     cr.report.candidates = 1;
-    return failed(std::move(cr), "the only consistent labeling has no vertex that must be even, so nothing confirms it");
+    return failed(std::move(cr),
+                  "the only consistent labeling has no vertex that must be even, so nothing confirms it");
   }
   const std::size_t pick = choose_candidate(t, cands, cr.report);
   const std::vector<double>& e = cr.report.energies;
@@ -744,8 +753,8 @@ ComponentResult invert_component_relaxed(const ComponentTask& t, Crawler& crawle
   if (cov < t.opt.min_coverage)
     return failed(std::move(cr), "the labeling explains only " + fmt(100.0 * cov) + " % of the faces");
   if (h.odd.size() < t.opt.min_odd)
-    return failed(std::move(cr), "the labeling gives only " + str(h.odd.size()) + " coefficients (min_odd = " +
-                                     str(t.opt.min_odd) + ")");
+    return failed(std::move(cr), "the labeling gives only " + str(h.odd.size()) +
+                                     " coefficients (min_odd = " + str(t.opt.min_odd) + ")");
   std::string gap = unexplained_interior_face(t, h);
   if (!gap.empty()) return failed(std::move(cr), gap);
   return accepted(std::move(cr), std::move(cands[pick]));
@@ -861,7 +870,7 @@ StepResult invert_one_level(const Work& w, Topology topo, Crawler& crawler, cons
     const std::uint32_t* cf = groups.faces.data() + groups.start[c];
     const std::uint32_t cn = groups.start[c + 1] - groups.start[c];
     if (cn == 0) continue;  // dropped at a finer level
-    const ComponentTask task{w,  topo, P,  opt, step, c, cf, cn, count_component_vertices(w, cf, cn, c, vstamp),
+    const ComponentTask task{w,    topo,     P, opt, step, c, cf, cn, count_component_vertices(w, cf, cn, c, vstamp),
                              dist, explained};
     ComponentResult cr;
     cr.report.component = c;
@@ -905,8 +914,7 @@ std::vector<std::uint32_t> edge_components(const Work& w, const Topology& t) {
 
 Hierarchy recover_hierarchy(const Mesh& mesh, const HierarchyOptions& options) {
   if (options.max_levels < 0) throw UsageError("max_levels must be ≥ 0");
-  if (!(options.min_coverage >= 0.0 && options.min_coverage <= 1.0))
-    throw UsageError("min_coverage must be in [0, 1]");
+  if (!(options.min_coverage >= 0.0 && options.min_coverage <= 1.0)) throw UsageError("min_coverage must be in [0, 1]");
   if (!(options.ambiguity_ratio >= 0.0 && options.ambiguity_ratio <= 1.0))
     throw UsageError("ambiguity_ratio must be in [0, 1]");
   if (mesh.faces.size() % 3 != 0 || mesh.positions.size() % 3 != 0)
@@ -1019,15 +1027,18 @@ std::vector<std::uint32_t> levels_of(const Hierarchy& h, const std::string& file
       const std::uint32_t x = L.faces[i];
       if (x >= nv) bad(l, "face vertex " + std::to_string(x) + " is out of range");
       if (lev[x] == kNotInHierarchy) lev[x] = std::uint32_t(l);
-      if (i % 3 == 2 && (L.faces[i] == L.faces[i - 1] || L.faces[i] == L.faces[i - 2] || L.faces[i - 1] == L.faces[i - 2]))
+      if (i % 3 == 2 &&
+          (L.faces[i] == L.faces[i - 1] || L.faces[i] == L.faces[i - 2] || L.faces[i - 1] == L.faces[i - 2]))
         bad(l, "face " + std::to_string(i / 3) + " is degenerate");
     }
     for (std::size_t i = 0; i < L.odd.size(); ++i) {
       const std::uint32_t m = L.odd[i], p = L.parents[2 * i], q = L.parents[2 * i + 1];
       if (m >= nv || p >= nv || q >= nv) bad(l, "odd vertex " + std::to_string(i) + ": index out of range");
       if (p == q) bad(l, "odd vertex " + std::to_string(m) + " has twice the same parent");
-      if (lev[p] > l || lev[q] > l) bad(l, "a parent of odd vertex " + std::to_string(m) + " is not a vertex of this level");
-      if (lev[m] != kNotInHierarchy) bad(l, "odd vertex " + std::to_string(m) + " is already a vertex of a coarser level");
+      if (lev[p] > l || lev[q] > l)
+        bad(l, "a parent of odd vertex " + std::to_string(m) + " is not a vertex of this level");
+      if (lev[m] != kNotInHierarchy)
+        bad(l, "odd vertex " + std::to_string(m) + " is already a vertex of a coarser level");
       lev[m] = std::uint32_t(l + 1);
     }
   }

@@ -79,9 +79,9 @@ std::uint32_t cell_of_point(const double p[3], const MapOptions& o) {
 }
 
 double unit_from_word(std::uint64_t u) {
-  const std::uint64_t m = u >> 11;                               // 53 bits
+  const std::uint64_t m = u >> 11;                                           // 53 bits
   const std::int64_t k = std::int64_t(2 * m + 1) - (std::int64_t(1) << 53);  // odd, |k| < 2^53
-  return double(k) * 0x1p-53;                                    // exact
+  return double(k) * 0x1p-53;                                                // exact
 }
 
 KeyMap::KeyMap(std::string_view key) {
@@ -106,8 +106,8 @@ void KeyMap::keystream(std::uint64_t first_block, std::size_t count, unsigned ch
   const std::size_t slice = zeros.size() / kBlockBytes;
   while (count > 0) {
     const std::size_t c = std::min(count, slice);
-    crypto_stream_chacha20_xor_ic(out, zeros.data(), static_cast<unsigned long long>(c * kBlockBytes),
-                                  kZeroNonce, first_block, seed_);
+    crypto_stream_chacha20_xor_ic(out, zeros.data(), static_cast<unsigned long long>(c * kBlockBytes), kZeroNonce,
+                                  first_block, seed_);
     out += c * kBlockBytes;
     first_block += c;
     count -= c;

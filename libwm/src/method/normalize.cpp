@@ -50,7 +50,8 @@ int unique_index(int a, int b, int c, int d) {
 
 Full4 to_full(const Sym4& u) {
   Full4 t{};
-  for (int i = 0; i < 81; ++i) t[std::size_t(i)] = u[std::size_t(unique_index(i / 27, (i / 9) % 3, (i / 3) % 3, i % 3))];
+  for (int i = 0; i < 81; ++i)
+    t[std::size_t(i)] = u[std::size_t(unique_index(i / 27, (i / 9) % 3, (i / 3) % 3, i % 3))];
   return t;
 }
 
@@ -331,7 +332,8 @@ bool principal_axes(PoseWork& pw) {
     }
     double l1 = std::max(cp.eigenvalues[0], 1e-300);
     for (int k = 1; k < 3; ++k) {
-      bool joined = (cp.eigenvalues[std::size_t(k - 1)] - cp.eigenvalues[std::size_t(k)]) / l1 < pw.options.gap_tolerance;
+      bool joined =
+          (cp.eigenvalues[std::size_t(k - 1)] - cp.eigenvalues[std::size_t(k)]) / l1 < pw.options.gap_tolerance;
       cp.cluster[std::size_t(k)] = joined ? cp.cluster[std::size_t(k - 1)] : std::uint8_t(k);
       cp.tie[std::size_t(k)] = cp.cluster[std::size_t(k)];  // provisional; split below by the quartic
       if (joined) cp.axes_unstable = any_cluster = true;
@@ -345,8 +347,7 @@ bool principal_axes(PoseWork& pw) {
 // quartic_tolerance) are interchangeable.
 void refine_cluster(ComponentPose& cp, const Sym4& u, const NormalizeOptions& options, Eigen::Matrix3d& R) {
   ClusterFrame cf;
-  if (cp.cluster[2] == 0)
-    cf = refine_triple(u, options.quartic_tolerance);
+  if (cp.cluster[2] == 0) cf = refine_triple(u, options.quartic_tolerance);
   else
     cf = cp.cluster[1] == 0 ? refine_pair(u, 0, 1, options.quartic_tolerance)
                             : refine_pair(u, 1, 2, options.quartic_tolerance);
@@ -360,7 +361,8 @@ void refine_cluster(ComponentPose& cp, const Sym4& u, const NormalizeOptions& op
   for (int k = 0; k < 3; ++k) Qs.row(k) = cf.Q.row(order[k]);
   for (int k = lo + 1; k <= hi; ++k) {
     double x = q4[order[k - 1]], y = q4[order[k]];
-    cp.tie[std::size_t(k)] = x - y <= options.quartic_tolerance * std::max(x, y) ? cp.tie[std::size_t(k - 1)] : std::uint8_t(k);
+    cp.tie[std::size_t(k)] =
+        x - y <= options.quartic_tolerance * std::max(x, y) ? cp.tie[std::size_t(k - 1)] : std::uint8_t(k);
   }
   R = Qs * R;
 }
@@ -482,7 +484,8 @@ std::vector<double> apply_pose(const Pose& pose, const std::vector<double>& x) {
     const ComponentPose& cp = pose.components[c];
     double d[3] = {x[3 * v] - cp.centre[0], x[3 * v + 1] - cp.centre[1], x[3 * v + 2] - cp.centre[2]};
     for (int i = 0; i < 3; ++i)
-      y[3 * v + i] = cp.scale * (cp.rotation[3 * i] * d[0] + cp.rotation[3 * i + 1] * d[1] + cp.rotation[3 * i + 2] * d[2]);
+      y[3 * v + i] =
+          cp.scale * (cp.rotation[3 * i] * d[0] + cp.rotation[3 * i + 1] * d[1] + cp.rotation[3 * i + 2] * d[2]);
   });
   return y;
 }
@@ -495,8 +498,8 @@ std::vector<double> apply_inverse_pose(const Pose& pose, const std::vector<doubl
     const ComponentPose& cp = pose.components[c];
     const double* q = &y[3 * v];
     for (int j = 0; j < 3; ++j)
-      x[3 * v + j] = (cp.rotation[j] * q[0] + cp.rotation[3 + j] * q[1] + cp.rotation[6 + j] * q[2]) / cp.scale +
-                     cp.centre[j];
+      x[3 * v + j] =
+          (cp.rotation[j] * q[0] + cp.rotation[3 + j] * q[1] + cp.rotation[6 + j] * q[2]) / cp.scale + cp.centre[j];
   });
   return x;
 }

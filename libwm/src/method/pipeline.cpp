@@ -19,7 +19,8 @@ Stream stream_of_document(Document document) {
 void normalize_stream(Stream& s, const NormalizeOptions& options) {
   if (s.pose) return;
   if (s.source.mesh.num_faces() == 0)
-    throw InputError(s.source.name, "", "the mesh has no faces: its pose is not defined (a point cloud, or a truncated file?)");
+    throw InputError(s.source.name, "",
+                     "the mesh has no faces: its pose is not defined (a point cloud, or a truncated file?)");
   s.pose = compute_pose(Mesh{s.positions, s.source.mesh.faces}, options, s.source.name);
   s.positions = apply_pose(*s.pose, s.positions);
 }

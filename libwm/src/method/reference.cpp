@@ -32,19 +32,19 @@ struct Moments {
 struct ReferenceData {
   std::string name;
   Document source;  // REF's, without its bytes and resources (Reference::resampled_stream)
-  Mesh mesh;  // REF in its file's coordinates
+  Mesh mesh;        // REF in its file's coordinates
   Hierarchy hierarchy;
-  Wavelets wavelets;                  // REF's own coefficients: the detail directions
+  Wavelets wavelets;  // REF's own coefficients: the detail directions
   // Per level, per odd vertex: the sum of the unit area-weighted vertex normals of M^l at its
   // two parents (REF's positions), the line direction of ResampleMode::normal_line.
   std::vector<std::vector<double>> normals;
-  std::vector<std::uint32_t> level;   // vertex_levels of the hierarchy
-  SurfaceBvh bvh;                     // REF's surface, for ICP
+  std::vector<std::uint32_t> level;  // vertex_levels of the hierarchy
+  SurfaceBvh bvh;                    // REF's surface, for ICP
   // REF's coarse level M^c for the ICP starts (stages A and B of align), when REF has more than
   // kStartFaces faces; null otherwise (the starts then run on `bvh`).
   std::unique_ptr<SurfaceBvh> start_bvh;
   Moments moments;
-  Pose pose;                          // REF's normalization: the frame of the marker
+  Pose pose;  // REF's normalization: the frame of the marker
   double diagonal = 0.0;
   ReferenceOptions options;
   explicit ReferenceData(Mesh m) : mesh(std::move(m)), bvh(mesh) {}
@@ -162,7 +162,8 @@ double icp_step(const SurfaceBvh& ref, const std::vector<V3>& samples, double tr
   std::vector<std::uint32_t> order(n);
   std::iota(order.begin(), order.end(), 0u);
   std::size_t keep = std::min(n, std::max<std::size_t>(8, std::size_t(std::ceil(trim * double(n)))));
-  std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return d2[a] != d2[b] ? d2[a] < d2[b] : a < b; });
+  std::sort(order.begin(), order.end(),
+            [&](std::uint32_t a, std::uint32_t b) { return d2[a] != d2[b] ? d2[a] < d2[b] : a < b; });
   // Samples with no REF surface within the search radius are never paired.
   while (keep > 0 && !std::isfinite(d2[order[keep - 1]])) --keep;
   if (keep < 8) return std::numeric_limits<double>::infinity();
@@ -317,7 +318,8 @@ bool accept(const double* p, const SurfaceBvh::Closest& c, double bound) {
   if (!(c.squared <= bound * bound)) return false;
   const double d = std::sqrt(c.squared);
   if (d <= 1e-9 * bound) return true;
-  const double along = (p[0] - c.point[0]) * c.normal[0] + (p[1] - c.point[1]) * c.normal[1] + (p[2] - c.point[2]) * c.normal[2];
+  const double along =
+      (p[0] - c.point[0]) * c.normal[0] + (p[1] - c.point[1]) * c.normal[1] + (p[2] - c.point[2]) * c.normal[2];
   return std::fabs(along) >= kNormalCosine * d;
 }
 
@@ -360,7 +362,8 @@ void resample_level(const detail::ReferenceData& R, const SurfaceBvh& suspect, i
       }
       return;
     }
-    V3 d = R.options.mode == ResampleMode::normal_line ? vec(R.normals[std::size_t(l)], i) : V3(W[3 * i], W[3 * i + 1], W[3 * i + 2]);
+    V3 d = R.options.mode == ResampleMode::normal_line ? vec(R.normals[std::size_t(l)], i)
+                                                       : V3(W[3 * i], W[3 * i + 1], W[3 * i + 2]);
     const double len = d.norm();
     if (len > 1e-12 * edge) {
       d /= len;
@@ -384,7 +387,8 @@ void resample_level(const detail::ReferenceData& R, const SurfaceBvh& suspect, i
 std::unique_ptr<SurfaceBvh> start_surface(const Hierarchy& h, const Mesh& ref) {
   if (ref.num_faces() <= kStartFaces) return nullptr;
   for (std::size_t l = h.levels.size(); l-- > 0;)
-    if (h.levels[l].num_faces() <= kStartFaces) return std::make_unique<SurfaceBvh>(Mesh{ref.positions, h.levels[l].faces});
+    if (h.levels[l].num_faces() <= kStartFaces)
+      return std::make_unique<SurfaceBvh>(Mesh{ref.positions, h.levels[l].faces});
   return nullptr;  // even the base is larger: the starts use REF
 }
 

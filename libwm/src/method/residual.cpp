@@ -86,7 +86,8 @@ public:
     // First sorted point of each column (x, y): at most (2·√(n/k) + 1)² columns.
     const std::size_t ny = std::size_t(extent_[1]) + 1, columns = (std::size_t(extent_[0]) + 1) * ny;
     column_start_.assign(columns + 1, 0);
-    for (std::size_t s = 0; s < m; ++s) ++column_start_[std::size_t(keys_[s] >> 40) * ny + std::size_t((keys_[s] >> 20) & 0xFFFFF) + 1];
+    for (std::size_t s = 0; s < m; ++s)
+      ++column_start_[std::size_t(keys_[s] >> 40) * ny + std::size_t((keys_[s] >> 20) & 0xFFFFF) + 1];
     for (std::size_t c = 0; c < columns; ++c) column_start_[c + 1] += column_start_[c];
   }
 
@@ -333,7 +334,11 @@ struct Query {
   std::array<std::int64_t, 3> g;
 
   Query(const Grid& gr, std::size_t sorted)
-      : grid(gr), s(sorted), q{gr.x[sorted], gr.y[sorted], gr.z[sorted]}, own(gr.cell[sorted]), g(gr.coords_of(sorted)) {}
+      : grid(gr),
+        s(sorted),
+        q{gr.x[sorted], gr.y[sorted], gr.z[sorted]},
+        own(gr.cell[sorted]),
+        g(gr.coords_of(sorted)) {}
   bool candidate(std::size_t j) const { return j != s && (own == kNoCell || grid.cell[j] != own); }
   // The map cell whose entries are left out: none if the query has none (no entry has 2^32).
   std::uint64_t excluded() const { return own == kNoCell ? std::uint64_t(1) << 32 : own; }
@@ -435,7 +440,8 @@ std::vector<double> residual_features(const std::vector<double>& moduli, const s
         Selection best(k, grid.tie_tolerance());
         Block block;
         const std::size_t end = std::min(m, (b + 1) * detail::kBlock);
-        for (std::size_t s = b * detail::kBlock; s < end; ++s) r[grid.index[s]] = grid.f[s] - neighbour_mean(s, grid, block, best);
+        for (std::size_t s = b * detail::kBlock; s < end; ++s)
+          r[grid.index[s]] = grid.f[s] - neighbour_mean(s, grid, block, best);
       },
       1);
   return r;

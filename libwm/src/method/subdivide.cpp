@@ -14,7 +14,8 @@ constexpr std::uint32_t kNone = 0xffffffffu;
 // Edge number of every corner c (edge faces[c] -> faces[next(c)]), new vertices numbered from nv
 // in order of first appearance. Buckets the corners by their smaller endpoint (counting sort),
 // then sorts each small bucket by (larger endpoint, corner).
-std::uint32_t number_edges(const std::vector<std::uint32_t>& faces, std::uint32_t nv, std::vector<std::uint32_t>& edge) {
+std::uint32_t number_edges(const std::vector<std::uint32_t>& faces, std::uint32_t nv,
+                           std::vector<std::uint32_t>& edge) {
   const std::size_t nc = faces.size();
   auto lo_hi = [&](std::size_t c) {
     const std::uint32_t a = faces[c], b = faces[c % 3 == 2 ? c - 2 : c + 1];
@@ -78,7 +79,8 @@ Mesh subdivide_midpoint(const Mesh& mesh, int levels, std::vector<VertexAttribut
   Mesh cur = mesh;
   std::vector<std::uint32_t> edge;
   for (int l = 0; l < levels; ++l) {
-    if (cur.faces.size() > std::size_t(kNone) / 4) throw InputError("", "", "subdivided mesh too large for 32-bit indices");
+    if (cur.faces.size() > std::size_t(kNone) / 4)
+      throw InputError("", "", "subdivided mesh too large for 32-bit indices");
     const std::uint32_t nv = std::uint32_t(cur.num_vertices());
     const std::uint32_t ne = number_edges(cur.faces, nv, edge);
     const std::size_t nc = cur.faces.size();

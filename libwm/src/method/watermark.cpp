@@ -71,8 +71,8 @@ int resolve_level(int level, int depth, const std::string& file) {
   int l = level < 0 ? depth + level : level;
   if (depth <= 0 || l < 0 || l >= depth)
     throw UsageError((file.empty() ? "" : file + ": ") + "level " + std::to_string(level) +
-                     " is out of range: the mesh has levels 0 to " +
-                     std::to_string(depth - 1) + " (or -1 to -" + std::to_string(depth) + ")");
+                     " is out of range: the mesh has levels 0 to " + std::to_string(depth - 1) + " (or -1 to -" +
+                     std::to_string(depth) + ")");
   return l;
 }
 
@@ -136,9 +136,11 @@ LevelBand make_band(const Stream& s, int level, const MapOptions& map, bool with
     out.band.normals.assign(3 * m, 0.0);
     detail::parallel_for(m, [&](std::size_t j) {
       std::size_t i = out.coefficient[j];
-      EdgeFace key{std::min(L.parents[2 * i], L.parents[2 * i + 1]), std::max(L.parents[2 * i], L.parents[2 * i + 1]), 0};
+      EdgeFace key{std::min(L.parents[2 * i], L.parents[2 * i + 1]), std::max(L.parents[2 * i], L.parents[2 * i + 1]),
+                   0};
       double nrm[3] = {0, 0, 0};
-      for (auto it = std::lower_bound(edges.begin(), edges.end(), key); it != edges.end() && it->a == key.a && it->b == key.b; ++it) {
+      for (auto it = std::lower_bound(edges.begin(), edges.end(), key);
+           it != edges.end() && it->a == key.a && it->b == key.b; ++it) {
         const std::uint32_t* t = &L.faces[3 * it->face];
         const double* a = &P[3 * t[0]];
         const double* b = &P[3 * t[1]];
@@ -173,8 +175,8 @@ namespace {
 // The tests of the default detector on the bands of one frame (`vb`, the usable levels):
 // per-level detectors (levels, each) and the combined one (combined), as `mode` says; returns
 // the number of tests made.
-std::size_t add_tests(const std::vector<LevelBand>& vb, LevelTest mode, const DetectOptions& o, std::vector<int>& levels,
-                      std::vector<Detector>& each, std::vector<Detector>& combined) {
+std::size_t add_tests(const std::vector<LevelBand>& vb, LevelTest mode, const DetectOptions& o,
+                      std::vector<int>& levels, std::vector<Detector>& each, std::vector<Detector>& combined) {
   const bool comb = vb.size() >= 2 && mode != LevelTest::each;
   const bool per_level = vb.size() == 1 || mode != LevelTest::combined;
   // The combined detector's features are f_i / (n_l·σ_l): its correlation is Σ_l z_l, and its
@@ -459,7 +461,9 @@ void StreamDetector::prepare(Stream& s, const DetectStreamOptions& options) {
         if (c == kNoComponent || v >= frames[c].size()) continue;
         const auto& P = frames[c][v];
         double y[3];
-        for (int r = 0; r < 3; ++r) y[r] = P[3 * r] * base_positions[3 * i] + P[3 * r + 1] * base_positions[3 * i + 1] + P[3 * r + 2] * base_positions[3 * i + 2];
+        for (int r = 0; r < 3; ++r)
+          y[r] = P[3 * r] * base_positions[3 * i] + P[3 * r + 1] * base_positions[3 * i + 1] +
+                 P[3 * r + 2] * base_positions[3 * i + 2];
         for (int r = 0; r < 3; ++r) s.positions[3 * i + r] = y[r];
       }
       s.wavelets = analyze_lazy(*s.hierarchy, s.positions);

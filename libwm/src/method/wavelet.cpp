@@ -15,16 +15,17 @@ void check_sizes(const Hierarchy& h, std::size_t positions, const Wavelets* w) {
     throw InputError("", "positions",
                      std::to_string(positions / 3) + " vertices, the hierarchy has " + std::to_string(h.num_vertices));
   if (w && w->levels.size() != h.levels.size())
-    throw InputError("", "coefficients",
-                     std::to_string(w->levels.size()) + " levels, the hierarchy has " + std::to_string(h.levels.size()));
+    throw InputError(
+        "", "coefficients",
+        std::to_string(w->levels.size()) + " levels, the hierarchy has " + std::to_string(h.levels.size()));
   for (std::size_t l = 0; l < h.levels.size(); ++l) {
     const HierarchyLevel& L = h.levels[l];
     if (L.parents.size() != 2 * L.odd.size())
       throw InputError("", "level " + std::to_string(l), "parent array length is not twice the odd vertex count");
     if (w && w->levels[l].size() != 3 * L.odd.size())
-      throw InputError("", "level " + std::to_string(l),
-                       std::to_string(w->levels[l].size()) + " coefficient values, expected " +
-                           std::to_string(3 * L.odd.size()));
+      throw InputError(
+          "", "level " + std::to_string(l),
+          std::to_string(w->levels[l].size()) + " coefficient values, expected " + std::to_string(3 * L.odd.size()));
     for (std::size_t i = 0; i < L.odd.size(); ++i)
       if (L.odd[i] >= h.num_vertices || L.parents[2 * i] >= h.num_vertices || L.parents[2 * i + 1] >= h.num_vertices)
         throw InputError("", "level " + std::to_string(l), "vertex index out of range");

@@ -84,7 +84,8 @@ bool is_meshopt_fallback(const Json& buffer) {
 // tens of thousands deep would exhaust the stack of recursive code (the serializer) later.
 constexpr std::size_t kMaxJsonDepth = 256;
 
-void check_nesting(const std::vector<std::uint8_t>& bytes, std::size_t begin, std::size_t end, const std::string& name) {
+void check_nesting(const std::vector<std::uint8_t>& bytes, std::size_t begin, std::size_t end,
+                   const std::string& name) {
   std::size_t depth = 0;
   bool in_string = false;
   for (std::size_t i = begin; i < end; ++i) {
@@ -104,11 +105,13 @@ void check_nesting(const std::vector<std::uint8_t>& bytes, std::size_t begin, st
 }
 
 // Where the number that nlohmann's message quotes ("number overflow parsing '1e400'") starts.
-std::size_t number_place(const std::vector<std::uint8_t>& bytes, std::size_t begin, std::size_t end, const std::string& what) {
+std::size_t number_place(const std::vector<std::uint8_t>& bytes, std::size_t begin, std::size_t end,
+                         const std::string& what) {
   const std::size_t q1 = what.find('\''), q2 = q1 == std::string::npos ? q1 : what.find('\'', q1 + 1);
   if (q2 == std::string::npos || q2 == q1 + 1) return begin;
   const std::string literal = what.substr(q1 + 1, q2 - q1 - 1);
-  auto it = std::search(bytes.begin() + std::ptrdiff_t(begin), bytes.begin() + std::ptrdiff_t(end), literal.begin(), literal.end());
+  auto it = std::search(bytes.begin() + std::ptrdiff_t(begin), bytes.begin() + std::ptrdiff_t(end), literal.begin(),
+                        literal.end());
   return std::size_t(it - bytes.begin());
 }
 
@@ -163,8 +166,9 @@ std::size_t required_index(const Json& obj, const char* key, std::size_t limit, 
                            const std::string& file, const std::string& place) {
   std::uint64_t i = required_uint(obj, key, file, place);
   if (i >= limit)
-    throw InputError(file, place, std::string("\"") + key + "\" refers to " + what + " " + std::to_string(i) +
-                                      ", which does not exist (" + std::to_string(limit) + " present)");
+    throw InputError(file, place,
+                     std::string("\"") + key + "\" refers to " + what + " " + std::to_string(i) +
+                         ", which does not exist (" + std::to_string(limit) + " present)");
   return std::size_t(i);
 }
 
@@ -186,8 +190,8 @@ void set_uint(Json& obj, const char* key, std::uint64_t value, std::uint64_t def
 bool has_scheme(const std::string& uri) {
   // RFC 3986 scheme ":" — but a one-letter "scheme" is a Windows drive letter.
   std::size_t i = 0;
-  while (i < uri.size() && (std::isalnum(static_cast<unsigned char>(uri[i])) || uri[i] == '+' || uri[i] == '-' ||
-                            uri[i] == '.'))
+  while (i < uri.size() &&
+         (std::isalnum(static_cast<unsigned char>(uri[i])) || uri[i] == '+' || uri[i] == '-' || uri[i] == '.'))
     ++i;
   return i >= 2 && i < uri.size() && uri[i] == ':' && std::isalpha(static_cast<unsigned char>(uri[0]));
 }
@@ -238,7 +242,8 @@ bool is_within(const std::string& file, const std::string& root) {
 Fetch read_from_disk(const LoadContext& ctx, const std::string& path, std::uint64_t byte_length,
                      std::vector<std::uint8_t>& out, std::string& why) {
   // 1. The URI itself: relative, no NUL.
-  if (path.empty() || path[0] == '/' || path[0] == '\\' || (path.size() > 1 && std::isalpha(static_cast<unsigned char>(path[0])) && path[1] == ':')) {
+  if (path.empty() || path[0] == '/' || path[0] == '\\' ||
+      (path.size() > 1 && std::isalpha(static_cast<unsigned char>(path[0])) && path[1] == ':')) {
     why = "it is an absolute path (only paths relative to the asset are read)";
     return Fetch::refused;
   }
@@ -528,7 +533,8 @@ Asset load_asset(const std::vector<std::uint8_t>& bytes, const std::string& name
         buf.kind = BufferKind::external;
         buf.path = percent_decode(buf.uri);
         if (buf.path.empty() || has_scheme(buf.path))
-          throw InputError(name, place, "URI '" + buf.uri + "' is not a relative file reference (remote URIs are not supported)");
+          throw InputError(name, place,
+                           "URI '" + buf.uri + "' is not a relative file reference (remote URIs are not supported)");
         std::string why;
         const Fetch f = fetch(ctx, buf.path, buf.bytes, why, length);
         if (f == Fetch::refused) throw InputError(name, place, "URI '" + buf.uri + "' is refused: " + why);
@@ -538,12 +544,13 @@ Asset load_asset(const std::vector<std::uint8_t>& bytes, const std::string& name
       buf.kind = BufferKind::glb_bin;
       buf.bytes.assign(bytes.begin() + std::ptrdiff_t(bin_begin), bytes.begin() + std::ptrdiff_t(bin_begin + bin_size));
     } else {
-      throw InputError(name, place, a.glb ? "has no uri and is not the GLB binary chunk (the file has none)"
-                                          : "has no uri");
+      throw InputError(name, place,
+                       a.glb ? "has no uri and is not the GLB binary chunk (the file has none)" : "has no uri");
     }
     if (buf.bytes.size() < length)
-      throw InputError(name, place, "byteLength is " + std::to_string(length) + " but only " +
-                                        std::to_string(buf.bytes.size()) + " bytes are present");
+      throw InputError(name, place,
+                       "byteLength is " + std::to_string(length) + " but only " + std::to_string(buf.bytes.size()) +
+                           " bytes are present");
     buf.bytes.resize(std::size_t(length));
     a.buffers.push_back(std::move(buf));
   }
@@ -572,6 +579,78 @@ Asset load_asset(const std::vector<std::uint8_t>& bytes, const std::string& name
   }
   return a;
 }
+
+namespace {
+
+// A view [offset, offset+length) of a buffer, bounds checked.
+struct View {
+  int buffer;
+  std::size_t offset, length, stride;
+};
+
+View view_of(const Asset& a, const Json& views, std::size_t v) {
+  const std::string& file = a.name;
+  const std::string vplace = place_of("bufferView", v);
+  const Json& bv = object_at(views, v, file, vplace);
+  View out;
+  out.buffer = int(required_index(bv, "buffer", a.buffers.size(), "buffer", file, vplace));
+  const std::uint64_t off = uint_member(bv, "byteOffset", 0, file, vplace);
+  const std::uint64_t len = required_uint(bv, "byteLength", file, vplace);
+  const std::size_t blen = a.buffers[std::size_t(out.buffer)].bytes.size();
+  if (off > blen || len > blen - off)
+    throw InputError(file, vplace,
+                     "bytes " + std::to_string(off) + ".." + std::to_string(off + len) + " are outside buffer " +
+                         std::to_string(out.buffer) + " (" + std::to_string(blen) + " bytes)");
+  out.offset = std::size_t(off);
+  out.length = std::size_t(len);
+  out.stride = std::size_t(std::min<std::uint64_t>(uint_member(bv, "byteStride", 0, file, vplace), 1u << 20));
+  return out;
+}
+
+// Whether n elements of `size` bytes, `stride` apart, from `offset` fit in `length` bytes.
+bool fits(std::uint64_t offset, std::uint64_t n, std::uint64_t size, std::uint64_t stride, std::uint64_t length) {
+  if (offset > length) return false;
+  if (n == 0) return true;
+  std::uint64_t room = length - offset;
+  if (room < size) return false;
+  return stride == 0 || (n - 1) <= (room - size) / stride;
+}
+
+// The "sparse" member of accessor `place` (count elements of esize bytes), bounds checked into info.
+void resolve_sparse(const Asset& a, const Json& views, const Json* sp, std::uint64_t count, std::size_t esize,
+                    const std::string& place, AccessorInfo& info) {
+  const std::string& file = a.name;
+  if (!sp->is_object()) throw InputError(file, place, "\"sparse\" is not an object");
+  const std::uint64_t scount = required_uint(*sp, "count", file, place);
+  if (scount == 0 || scount > count)
+    throw InputError(file, place, "sparse count " + std::to_string(scount) + " is not in 1.." + std::to_string(count));
+  const Json* ij = member(*sp, "indices");
+  const Json* vj = member(*sp, "values");
+  if (!ij || !ij->is_object() || !vj || !vj->is_object())
+    throw InputError(file, place, "sparse accessor without \"indices\" or \"values\"");
+  info.sparse_count = std::size_t(scount);
+  info.sparse_index_type = int(std::min<std::uint64_t>(required_uint(*ij, "componentType", file, place), 1u << 20));
+  if (info.sparse_index_type != kUnsignedByte && info.sparse_index_type != kUnsignedShort &&
+      info.sparse_index_type != kUnsignedInt)
+    throw InputError(
+        file, place,
+        "sparse indices componentType " + std::to_string(info.sparse_index_type) + " is not an unsigned integer type");
+  View iv = view_of(a, views, required_index(*ij, "bufferView", views.size(), "bufferView", file, place));
+  const std::uint64_t ioff = uint_member(*ij, "byteOffset", 0, file, place);
+  const std::size_t isize = component_size(info.sparse_index_type);
+  if (!fits(ioff, scount, isize, isize, iv.length))
+    throw InputError(file, place, "sparse indices do not fit in their bufferView");
+  info.sparse_index_buffer = iv.buffer;
+  info.sparse_index_offset = iv.offset + std::size_t(ioff);
+  View vv = view_of(a, views, required_index(*vj, "bufferView", views.size(), "bufferView", file, place));
+  const std::uint64_t voff = uint_member(*vj, "byteOffset", 0, file, place);
+  if (!fits(voff, scount, esize, esize, vv.length))
+    throw InputError(file, place, "sparse values do not fit in their bufferView");
+  info.sparse_value_buffer = vv.buffer;
+  info.sparse_value_offset = vv.offset + std::size_t(voff);
+}
+
+}  // namespace
 
 AccessorInfo resolve_accessor(const Asset& a, std::size_t index) {
   const std::string& file = a.name;
@@ -602,43 +681,12 @@ AccessorInfo resolve_accessor(const Asset& a, std::size_t index) {
   const std::size_t esize = info.element_size();
   const std::uint64_t acc_offset = uint_member(acc, "byteOffset", 0, file, place);
 
-  // A view [offset, offset+length) of a buffer, bounds checked.
   const Json& views = array_member(a.json, "bufferViews", file);
-  struct View {
-    int buffer;
-    std::size_t offset, length, stride;
-  };
-  auto view_of = [&](std::size_t v) {
-    const std::string vplace = place_of("bufferView", v);
-    const Json& bv = object_at(views, v, file, vplace);
-    View out;
-    out.buffer = int(required_index(bv, "buffer", a.buffers.size(), "buffer", file, vplace));
-    const std::uint64_t off = uint_member(bv, "byteOffset", 0, file, vplace);
-    const std::uint64_t len = required_uint(bv, "byteLength", file, vplace);
-    const std::size_t blen = a.buffers[std::size_t(out.buffer)].bytes.size();
-    if (off > blen || len > blen - off)
-      throw InputError(file, vplace,
-                       "bytes " + std::to_string(off) + ".." + std::to_string(off + len) + " are outside buffer " +
-                           std::to_string(out.buffer) + " (" + std::to_string(blen) + " bytes)");
-    out.offset = std::size_t(off);
-    out.length = std::size_t(len);
-    out.stride = std::size_t(std::min<std::uint64_t>(uint_member(bv, "byteStride", 0, file, vplace), 1u << 20));
-    return out;
-  };
-  // Whether n elements of `size` bytes, `stride` apart, from `offset` fit in `length` bytes.
-  auto fits = [](std::uint64_t offset, std::uint64_t n, std::uint64_t size, std::uint64_t stride,
-                 std::uint64_t length) {
-    if (offset > length) return false;
-    if (n == 0) return true;
-    std::uint64_t room = length - offset;
-    if (room < size) return false;
-    return stride == 0 || (n - 1) <= (room - size) / stride;
-  };
 
   if (const Json* bvj = member(acc, "bufferView")) {
     (void)bvj;
     const std::size_t v = required_index(acc, "bufferView", views.size(), "bufferView", file, place);
-    View view = view_of(v);
+    View view = view_of(a, views, v);
     info.buffer = view.buffer;
     info.stride = view.stride ? view.stride : esize;
     if (info.stride < esize)
@@ -657,50 +705,42 @@ AccessorInfo resolve_accessor(const Asset& a, std::size_t index) {
     std::uint64_t present = 1u << 20;
     for (const Buffer& b : a.buffers) present += 16 * std::uint64_t(b.bytes.size());
     if (count * esize > present)
-      throw InputError(file, place, "count " + std::to_string(count) +
-                                        " is implausibly large for an accessor without bufferView");
+      throw InputError(file, place,
+                       "count " + std::to_string(count) + " is implausibly large for an accessor without bufferView");
   }
 
-  if (const Json* sp = member(acc, "sparse")) {
-    if (!sp->is_object()) throw InputError(file, place, "\"sparse\" is not an object");
-    const std::uint64_t scount = required_uint(*sp, "count", file, place);
-    if (scount == 0 || scount > count)
-      throw InputError(file, place, "sparse count " + std::to_string(scount) + " is not in 1.." + std::to_string(count));
-    const Json* ij = member(*sp, "indices");
-    const Json* vj = member(*sp, "values");
-    if (!ij || !ij->is_object() || !vj || !vj->is_object())
-      throw InputError(file, place, "sparse accessor without \"indices\" or \"values\"");
-    info.sparse_count = std::size_t(scount);
-    info.sparse_index_type = int(std::min<std::uint64_t>(required_uint(*ij, "componentType", file, place), 1u << 20));
-    if (info.sparse_index_type != kUnsignedByte && info.sparse_index_type != kUnsignedShort &&
-        info.sparse_index_type != kUnsignedInt)
-      throw InputError(file, place, "sparse indices componentType " + std::to_string(info.sparse_index_type) +
-                                        " is not an unsigned integer type");
-    View iv = view_of(required_index(*ij, "bufferView", views.size(), "bufferView", file, place));
-    const std::uint64_t ioff = uint_member(*ij, "byteOffset", 0, file, place);
-    const std::size_t isize = component_size(info.sparse_index_type);
-    if (!fits(ioff, scount, isize, isize, iv.length))
-      throw InputError(file, place, "sparse indices do not fit in their bufferView");
-    info.sparse_index_buffer = iv.buffer;
-    info.sparse_index_offset = iv.offset + std::size_t(ioff);
-    View vv = view_of(required_index(*vj, "bufferView", views.size(), "bufferView", file, place));
-    const std::uint64_t voff = uint_member(*vj, "byteOffset", 0, file, place);
-    if (!fits(voff, scount, esize, esize, vv.length))
-      throw InputError(file, place, "sparse values do not fit in their bufferView");
-    info.sparse_value_buffer = vv.buffer;
-    info.sparse_value_offset = vv.offset + std::size_t(voff);
-  }
+  if (const Json* sp = member(acc, "sparse")) resolve_sparse(a, views, sp, count, esize, place, info);
   return info;
 }
 
 double load_component(const std::uint8_t* p, int t) {
   switch (t) {
-    case kByte: { std::int8_t v; std::memcpy(&v, p, 1); return v; }
+    case kByte: {
+      std::int8_t v;
+      std::memcpy(&v, p, 1);
+      return v;
+    }
     case kUnsignedByte: return p[0];
-    case kShort: { std::int16_t v; std::memcpy(&v, p, 2); return v; }
-    case kUnsignedShort: { std::uint16_t v; std::memcpy(&v, p, 2); return v; }
-    case kUnsignedInt: { std::uint32_t v; std::memcpy(&v, p, 4); return v; }
-    case kFloat: { float v; std::memcpy(&v, p, 4); return v; }
+    case kShort: {
+      std::int16_t v;
+      std::memcpy(&v, p, 2);
+      return v;
+    }
+    case kUnsignedShort: {
+      std::uint16_t v;
+      std::memcpy(&v, p, 2);
+      return v;
+    }
+    case kUnsignedInt: {
+      std::uint32_t v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }
+    case kFloat: {
+      float v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }
     default: return 0.0;
   }
 }

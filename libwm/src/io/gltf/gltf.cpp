@@ -17,6 +17,7 @@
 // payload changes size, and what a gltf <-> glb conversion needs (buffers merged into the GLB
 // binary chunk, images embedded, or the binary chunk written as a sidecar file).
 #include <algorithm>
+#include <iterator>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
@@ -44,11 +45,11 @@ using gltf::Json;
 // Where the positions of one POSITION accessor are stored.
 struct PositionSource {
   std::size_t accessor = 0;
-  std::size_t first = 0, count = 0;       // source vertices [first, first + count)
+  std::size_t first = 0, count = 0;  // source vertices [first, first + count)
   int component_type = gltf::kFloat;
   bool normalized = false;
-  long draco_view = -1;                   // bufferView of the Draco payload, or -1
-  std::uint32_t draco_id = 0;             // unique id of the Draco position attribute
+  long draco_view = -1;        // bufferView of the Draco payload, or -1
+  std::uint32_t draco_id = 0;  // unique id of the Draco position attribute
   int draco_data_type = 0;
   PositionStorage storage;
 };
@@ -122,9 +123,9 @@ std::pair<const std::uint8_t*, std::size_t> view_bytes(const Asset& a, std::size
   std::uint64_t len = gltf::required_uint(bv, "byteLength", file, place);
   const std::size_t blen = a.buffers[b].bytes.size();
   if (off > blen || len > blen - off)
-    throw InputError(file, place, "bytes " + std::to_string(off) + ".." + std::to_string(off + len) +
-                                      " are outside buffer " + std::to_string(b) + " (" + std::to_string(blen) +
-                                      " bytes)");
+    throw InputError(file, place,
+                     "bytes " + std::to_string(off) + ".." + std::to_string(off + len) + " are outside buffer " +
+                         std::to_string(b) + " (" + std::to_string(blen) + " bytes)");
   return {a.buffers[b].bytes.data() + off, std::size_t(len)};
 }
 
@@ -177,9 +178,9 @@ std::map<std::size_t, PositionSource> position_accessors(const Asset& a, const s
     if (t.draco_view >= 0) {
       auto [dv, fresh_view] = accessor_of_draco_view.try_emplace(t.draco_view, t.position);
       if (!fresh_view && dv->second != t.position)
-        throw InputError(file, gltf::prim_place(t.mesh, t.prim),
-                         "Draco bufferView " + std::to_string(t.draco_view) +
-                             " is decoded into two different POSITION accessors");
+        throw InputError(
+            file, gltf::prim_place(t.mesh, t.prim),
+            "Draco bufferView " + std::to_string(t.draco_view) + " is decoded into two different POSITION accessors");
     }
     auto [it, fresh] = by_accessor.try_emplace(t.position);
     PositionSource& s = it->second;
@@ -197,11 +198,14 @@ std::map<std::size_t, PositionSource> position_accessors(const Asset& a, const s
 }
 
 // The Draco payload of bufferView v, decoded once.
-const gltf::DracoData& draco_payload(const Asset& a, long v, std::uint32_t values_of, std::map<long, gltf::DracoData>& cache) {
+const gltf::DracoData& draco_payload(const Asset& a, long v, std::uint32_t values_of,
+                                     std::map<long, gltf::DracoData>& cache) {
   auto it = cache.find(v);
   if (it == cache.end()) {
     auto [data, size] = view_bytes(a, std::size_t(v), a.name);
-    it = cache.emplace(v, gltf::decode_draco(data, size, int(values_of), a.name, gltf::place_of("bufferView", std::size_t(v))))
+    it = cache
+             .emplace(v, gltf::decode_draco(data, size, int(values_of), a.name,
+                                            gltf::place_of("bufferView", std::size_t(v))))
              .first;
   }
   return it->second;
@@ -218,14 +222,14 @@ std::vector<double> draco_positions(const Asset& a, PositionSource& s, std::map<
   for (const auto& at : d.attributes)
     if (at.unique_id == s.draco_id) pa = &at;
   if (!pa || pa->components != 3 || pa->values.size() != 3 * d.num_points)
-    throw InputError(file, gltf::place_of("bufferView", std::size_t(s.draco_view)),
-                     "the Draco data has no 3-component attribute with id " + std::to_string(s.draco_id) +
-                         " for POSITION");
+    throw InputError(
+        file, gltf::place_of("bufferView", std::size_t(s.draco_view)),
+        "the Draco data has no 3-component attribute with id " + std::to_string(s.draco_id) + " for POSITION");
   const std::uint64_t count = gltf::required_uint(acc, "count", file, place);
   if (count != d.num_points)
-    throw InputError(file, place, "count " + std::to_string(count) + " does not match the " +
-                                      std::to_string(d.num_points) + " points of the Draco data in bufferView " +
-                                      std::to_string(s.draco_view));
+    throw InputError(file, place,
+                     "count " + std::to_string(count) + " does not match the " + std::to_string(d.num_points) +
+                         " points of the Draco data in bufferView " + std::to_string(s.draco_view));
   if (s.component_type == gltf::kFloat && pa->data_type != 9 /* DT_FLOAT32 */)
     throw InputError(file, place, "a float POSITION accessor over integer Draco data is not supported");
   if (gltf::member(acc, "bufferView"))
@@ -252,8 +256,9 @@ std::vector<double> position_values(const Asset& a, PositionSource& s, std::map<
   const int ct = s.component_type;
   if (ct != gltf::kFloat && ct != gltf::kByte && ct != gltf::kUnsignedByte && ct != gltf::kShort &&
       ct != gltf::kUnsignedShort)
-    throw InputError(file, place, "POSITION componentType " + std::to_string(ct) +
-                                      " is neither float nor a KHR_mesh_quantization integer type");
+    throw InputError(
+        file, place,
+        "POSITION componentType " + std::to_string(ct) + " is neither float nor a KHR_mesh_quantization integer type");
   std::vector<double> values;
   if (s.draco_view >= 0) {
     values = draco_positions(a, s, cache, warnings);
@@ -265,7 +270,8 @@ std::vector<double> position_values(const Asset& a, PositionSource& s, std::map<
   }
   if (s.normalized && ct != gltf::kFloat)
     for (double& v : values) v = gltf::normalize_component(v, ct);
-  if (s.storage.step == 0) s.storage.step = ct == gltf::kFloat ? float_step(max_abs(values)) : integer_step(ct, s.normalized);
+  if (s.storage.step == 0)
+    s.storage.step = ct == gltf::kFloat ? float_step(max_abs(values)) : integer_step(ct, s.normalized);
   s.storage.accessor = s.accessor;
   return values;
 }
@@ -281,7 +287,8 @@ void collect_positions(Document& doc, const Asset& a, std::map<std::size_t, Posi
     const std::vector<double> values = position_values(a, s, cache, doc.warnings);
     s.first = next_source;
     next_source += s.count;
-    if (next_source > 0xFFFFFFFFull) throw InputError(doc.name, gltf::place_of("accessor", acc_index), "too many vertices");
+    if (next_source > 0xFFFFFFFFull)
+      throw InputError(doc.name, gltf::place_of("accessor", acc_index), "too many vertices");
     group_first.push_back(s.first);
     elements.insert(elements.end(), values.begin(), values.begin() + std::ptrdiff_t(3 * s.count));
     source_index[acc_index] = layout.sources.size();
@@ -291,7 +298,8 @@ void collect_positions(Document& doc, const Asset& a, std::map<std::size_t, Posi
 
 // Step 4a: the corner indices of one primitive (Draco faces, its indices accessor, or 0..n-1).
 std::vector<std::uint32_t> primitive_indices(const Asset& a, const TrianglePrimitive& t, const PositionSource& s,
-                                             std::map<long, gltf::DracoData>& cache, std::vector<std::string>& warnings) {
+                                             std::map<long, gltf::DracoData>& cache,
+                                             std::vector<std::string>& warnings) {
   const std::string& file = a.name;
   const std::string place = gltf::prim_place(t.mesh, t.prim);
   std::vector<std::uint32_t> idx;
@@ -306,9 +314,9 @@ std::vector<std::uint32_t> primitive_indices(const Asset& a, const TrianglePrimi
   } else if (t.indices >= 0) {
     gltf::AccessorInfo info = gltf::resolve_accessor(a, std::size_t(t.indices));
     const std::string iplace = gltf::place_of("accessor", info.index);
-    if (info.components != 1 || (info.component_type != gltf::kUnsignedByte &&
-                                 info.component_type != gltf::kUnsignedShort &&
-                                 info.component_type != gltf::kUnsignedInt))
+    if (info.components != 1 ||
+        (info.component_type != gltf::kUnsignedByte && info.component_type != gltf::kUnsignedShort &&
+         info.component_type != gltf::kUnsignedInt))
       throw InputError(file, iplace, "indices must be SCALAR unsigned byte, short or int");
     std::vector<double> raw = gltf::read_accessor(a, info);
     idx.resize(raw.size());
@@ -349,10 +357,8 @@ PrimitiveFaces source_triangles(Document& doc, const TrianglePrimitive& t, const
     for (std::size_t k = 0; k + 3 <= n; k += 3) emit(idx[k], idx[k + 1], idx[k + 2]);
   } else if (t.mode == 5) {  // strip: odd triangles are flipped to keep the winding
     for (std::size_t k = 0; k + 3 <= n; ++k)
-      if (k % 2 == 0)
-        emit(idx[k], idx[k + 1], idx[k + 2]);
-      else
-        emit(idx[k + 1], idx[k], idx[k + 2]);
+      if (k % 2 == 0) emit(idx[k], idx[k + 1], idx[k + 2]);
+      else emit(idx[k + 1], idx[k], idx[k + 2]);
   } else {  // fan
     for (std::size_t k = 1; k + 2 <= n; ++k) emit(idx[k], idx[k + 1], idx[0]);
   }
@@ -406,8 +412,8 @@ void read_gltf_steps(Document& doc, const ReadOptions& options) {
   auto layout = std::make_shared<GltfLayout>();
   std::map<long, gltf::DracoData> draco_cache;
   std::map<std::size_t, std::size_t> source_index;  // accessor -> index in layout->sources
-  std::vector<double> elements;          // the positions of every source vertex
-  std::vector<std::size_t> group_first;  // first source vertex of each accessor
+  std::vector<double> elements;                     // the positions of every source vertex
+  std::vector<std::size_t> group_first;             // first source vertex of each accessor
   collect_positions(doc, a, by_accessor, *layout, draco_cache, source_index, elements, group_first);
   // 4. Faces, in primitive order, as source vertices.
   std::vector<std::uint32_t> faces;
@@ -431,14 +437,12 @@ void read_gltf(Document& doc, const ReadOptions& options) {
   }
 }
 
-
 // ================================================================================================
 // Writer
 // ================================================================================================
 
 namespace {
 
-// Raw component value of position coordinate p in an accessor of type t; false if out of range.
 // The raw value of coordinate p in component type t: false if p is not finite (or t unknown).
 // A value beyond the type's range is clamped to it and counted in `clamped`: an integer grid that
 // spans the whole range (quantized copies do) cannot hold a vertex that the mark moves outward.
@@ -448,14 +452,18 @@ bool encode_component(double p, int t, bool normalized, double& raw, std::size_t
     raw = f;
     return std::isfinite(f);
   }
-  double scale = 1.0, lo = 0.0, hi = 0.0;
-  switch (t) {
-    case gltf::kByte: scale = 127; lo = -128; hi = 127; break;
-    case gltf::kUnsignedByte: scale = 255; lo = 0; hi = 255; break;
-    case gltf::kShort: scale = 32767; lo = -32768; hi = 32767; break;
-    case gltf::kUnsignedShort: scale = 65535; lo = 0; hi = 65535; break;
-    default: return false;
-  }
+  // The integer types' scale (of a normalized value) and range.
+  struct Range {
+    int type;
+    double scale, lo, hi;
+  };
+  static const Range ranges[] = {{gltf::kByte, 127, -128, 127},
+                                 {gltf::kUnsignedByte, 255, 0, 255},
+                                 {gltf::kShort, 32767, -32768, 32767},
+                                 {gltf::kUnsignedShort, 65535, 0, 65535}};
+  const Range* r = std::find_if(std::begin(ranges), std::end(ranges), [&](const Range& x) { return x.type == t; });
+  if (r == std::end(ranges)) return false;
+  double scale = r->scale, lo = r->lo, hi = r->hi;
   if (normalized) {
     if (lo < 0) lo = -scale;  // -128 and -32768 would read back as -1 too: keep them unused
   } else {
@@ -472,11 +480,27 @@ bool encode_component(double p, int t, bool normalized, double& raw, std::size_t
 
 void store_component(std::uint8_t* dst, int t, double raw) {
   switch (t) {
-    case gltf::kFloat: { float f = static_cast<float>(raw); std::memcpy(dst, &f, 4); break; }
-    case gltf::kByte: { auto v = static_cast<std::int8_t>(raw); std::memcpy(dst, &v, 1); break; }
+    case gltf::kFloat: {
+      float f = static_cast<float>(raw);
+      std::memcpy(dst, &f, 4);
+      break;
+    }
+    case gltf::kByte: {
+      auto v = static_cast<std::int8_t>(raw);
+      std::memcpy(dst, &v, 1);
+      break;
+    }
     case gltf::kUnsignedByte: dst[0] = static_cast<std::uint8_t>(raw); break;
-    case gltf::kShort: { auto v = static_cast<std::int16_t>(raw); std::memcpy(dst, &v, 2); break; }
-    case gltf::kUnsignedShort: { auto v = static_cast<std::uint16_t>(raw); std::memcpy(dst, &v, 2); break; }
+    case gltf::kShort: {
+      auto v = static_cast<std::int16_t>(raw);
+      std::memcpy(dst, &v, 2);
+      break;
+    }
+    case gltf::kUnsignedShort: {
+      auto v = static_cast<std::uint16_t>(raw);
+      std::memcpy(dst, &v, 2);
+      break;
+    }
     default: break;
   }
 }
@@ -560,7 +584,8 @@ Json* meshopt_json(Json& bv) {
 
 // Rebuilds buffer b from the ranges that point into it (bufferViews and compressed ranges, in
 // order of their old offsets), with `replaced` substituting some; offsets are 4-byte aligned.
-void rebuild_buffer(Asset& a, Json& json, std::size_t b, const std::map<RangeKey, std::vector<std::uint8_t>>& replaced) {
+void rebuild_buffer(Asset& a, Json& json, std::size_t b,
+                    const std::map<RangeKey, std::vector<std::uint8_t>>& replaced) {
   Json& views = json["bufferViews"];
   struct Range {
     std::uint64_t offset;
@@ -583,8 +608,7 @@ void rebuild_buffer(Asset& a, Json& json, std::size_t b, const std::map<RangeKey
     const std::uint64_t len = gltf::uint_member(*r.obj, "byteLength", 0, a.name, "");
     const std::size_t at = fresh.size();
     auto it = replaced.find(r.key);
-    if (it != replaced.end())
-      fresh.insert(fresh.end(), it->second.begin(), it->second.end());
+    if (it != replaced.end()) fresh.insert(fresh.end(), it->second.begin(), it->second.end());
     else
       fresh.insert(fresh.end(), old.begin() + std::ptrdiff_t(r.offset), old.begin() + std::ptrdiff_t(r.offset + len));
     gltf::set_uint(*r.obj, "byteOffset", at, 0);
@@ -621,8 +645,10 @@ void require_distinct_after_clamp(const Document& doc, const PositionSource& s, 
     const double* pb = &positions[3 * std::size_t(doc.welded_of_source[s.first + b])];
     if (std::equal(pa, pa + 3, pb)) continue;
     throw OutputError(doc.name, gltf::place_of("accessor", s.accessor),
-                      "elements " + std::to_string(a) + " and " + std::to_string(b) + " have distinct new positions that "
-                      "fall on one point once clamped to the range of " + s.storage.kind);
+                      "elements " + std::to_string(a) + " and " + std::to_string(b) +
+                          " have distinct new positions that "
+                          "fall on one point once clamped to the range of " +
+                          s.storage.kind);
   }
 }
 
@@ -662,8 +688,7 @@ void patch_draco(Asset& a, const PositionSource& s, const std::vector<double>& r
   const std::size_t b = std::size_t(gltf::uint_member(bv, "buffer", 0, file, vplace));
   if (bytes.size() == size)
     std::memcpy(const_cast<std::uint8_t*>(data), bytes.data(), size);  // data points into a.buffers
-  else
-    replaced[b][RangeKey{std::size_t(s.draco_view), false}] = std::move(bytes);
+  else replaced[b][RangeKey{std::size_t(s.draco_view), false}] = std::move(bytes);
 }
 
 // A plain or sparse POSITION accessor: the new values where the old ones were.
@@ -677,7 +702,8 @@ void patch_plain(Asset& a, const PositionSource& s, const std::vector<double>& r
     std::uint8_t* base = a.buffers[std::size_t(info.buffer)].bytes.data() + info.offset;
     for (std::size_t e = 0; e < s.count; ++e)
       if (!substituted[e])
-        for (std::size_t k = 0; k < 3; ++k) store_component(base + e * info.stride + k * cs, s.component_type, raw[3 * e + k]);
+        for (std::size_t k = 0; k < 3; ++k)
+          store_component(base + e * info.stride + k * cs, s.component_type, raw[3 * e + k]);
   } else {
     for (std::size_t e = 0; e < s.count; ++e)
       if (!substituted[e] && (raw[3 * e] != 0 || raw[3 * e + 1] != 0 || raw[3 * e + 2] != 0))
@@ -714,8 +740,7 @@ void reencode_meshopt(Asset& a, const std::vector<std::vector<std::uint8_t>>& be
     std::vector<std::uint8_t> bytes = gltf::encode_meshopt(m, now, a.name);
     if (bytes.size() == m.source_length)
       std::memcpy(a.buffers[m.source].bytes.data() + m.source_offset, bytes.data(), bytes.size());
-    else
-      replaced[m.source][RangeKey{m.view, true}] = std::move(bytes);
+    else replaced[m.source][RangeKey{m.view, true}] = std::move(bytes);
   }
 }
 
@@ -862,11 +887,11 @@ void assemble_glb(Asset& a, const gltf::LoadContext& ctx, Output& out) {
   bool has_data = false;
   for (const gltf::Buffer& b : a.buffers) has_data |= b.kind != gltf::BufferKind::fallback;
   std::vector<std::uint8_t> bin = merge_buffers(a, json);  // buffer 0 is the chunk when has_data
-  if (has_data || a.buffers.empty())
-    embed_images(json, ctx, a.name, bin, out);
+  if (has_data || a.buffers.empty()) embed_images(json, ctx, a.name, bin, out);
   else if (json.contains("images"))
-    out.warnings.push_back(a.name + ": the file has no buffer with data (only meshopt fallback buffers); its images "
-                                    "stay referenced by URI");
+    out.warnings.push_back(a.name +
+                           ": the file has no buffer with data (only meshopt fallback buffers); its images "
+                           "stay referenced by URI");
   Json& buffers_json = json["buffers"];
   if (!bin.empty() || has_data) {
     if (buffers_json.empty()) buffers_json = Json::array({Json::object()});
@@ -887,10 +912,12 @@ void assemble_gltf(Asset& a, const gltf::LoadContext& ctx, const WriteOptions& o
   Json& buffers_json = json["buffers"];
   std::set<std::string> taken;
   for (const auto& b : a.buffers)
-    if (b.kind == gltf::BufferKind::external || b.kind == gltf::BufferKind::fallback) taken.insert(gltf::percent_decode(b.uri));
+    if (b.kind == gltf::BufferKind::external || b.kind == gltf::BufferKind::fallback)
+      taken.insert(gltf::percent_decode(b.uri));
   if (json.contains("images"))
     for (const Json& img : json["images"])
-      if (img.contains("uri") && img["uri"].is_string()) taken.insert(gltf::percent_decode(img["uri"].get<std::string>()));
+      if (img.contains("uri") && img["uri"].is_string())
+        taken.insert(gltf::percent_decode(img["uri"].get<std::string>()));
   std::size_t with_data = 0;
   for (const auto& b : a.buffers) with_data += b.kind != gltf::BufferKind::fallback;
   for (std::size_t b = 0; b < a.buffers.size(); ++b) {
@@ -944,10 +971,8 @@ Output write_gltf(const Document& doc, const std::vector<double>& positions, con
   std::vector<std::string> clamp_warnings;
   for (const PositionSource& s : layout->sources) {
     const std::vector<double> raw = raw_positions(doc, s, positions, clamp_warnings);
-    if (s.draco_view >= 0)
-      patch_draco(a, s, raw, replaced);
-    else
-      patch_plain(a, s, raw);
+    if (s.draco_view >= 0) patch_draco(a, s, raw, replaced);
+    else patch_plain(a, s, raw);
   }
   // 3. Compressed views that changed, compressed again; buffers whose ranges changed size rebuilt.
   reencode_meshopt(a, decoded_before, replaced);
@@ -959,10 +984,8 @@ Output write_gltf(const Document& doc, const std::vector<double>& positions, con
   // 5. The container of the target format.
   if (!a.json.contains("buffers")) a.json["buffers"] = Json::array();  // removed again if it stays empty
   const Format target = options.format == Format::unknown ? doc.format : options.format;
-  if (target == Format::glb)
-    assemble_glb(a, ctx, out);
-  else
-    assemble_gltf(a, ctx, options, out);
+  if (target == Format::glb) assemble_glb(a, ctx, out);
+  else assemble_gltf(a, ctx, options, out);
   return out;
 }
 

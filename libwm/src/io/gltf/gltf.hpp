@@ -54,15 +54,15 @@ struct MeshoptView {
   std::size_t count = 0, stride = 0;
   MeshoptMode mode = MeshoptMode::attributes;
   MeshoptFilter filter = MeshoptFilter::none;
-  int filter_bits = 0;              // the filter's precision as found in the data (0: no filter)
-  bool shared_exponent = true;      // EXPONENTIAL: one exponent per element (else per component)
+  int filter_bits = 0;          // the filter's precision as found in the data (0: no filter)
+  bool shared_exponent = true;  // EXPONENTIAL: one exponent per element (else per component)
   std::size_t size() const { return count * stride; }
 };
 
 struct Asset {
-  std::string name;                 // for messages
+  std::string name;  // for messages
   bool glb = false;
-  int indent = -1;                  // the JSON text's indentation (-1: on one line)
+  int indent = -1;  // the JSON text's indentation (-1: on one line)
   char indent_char = ' ';
   Json json;
   std::vector<Buffer> buffers;
@@ -77,9 +77,9 @@ struct LoadContext {
   std::string base_dir;
   std::string resource_root;
   const std::vector<Resource>* resources = nullptr;
-  std::vector<Resource>* loaded = nullptr;      // null: a file not in `resources` is an error
+  std::vector<Resource>* loaded = nullptr;  // null: a file not in `resources` is an error
   std::vector<std::string>* warnings = nullptr;
-  bool load_images = false;                     // also load external images into *loaded
+  bool load_images = false;  // also load external images into *loaded
 };
 
 // Parses the container (GLB chunks or JSON text) and the JSON, and loads every buffer (and,
@@ -101,9 +101,9 @@ inline constexpr std::uint32_t kChunkJson = 0x4E4F534A, kChunkBin = 0x004E4942;
 void append_u32(std::vector<std::uint8_t>& out, std::uint32_t v);  // little endian
 
 // ---- JSON access; each throws InputError(file, place, …) on a wrong type -------------------
-std::string place_of(const char* what, std::size_t i);         // "accessor 3"
-std::string prim_place(std::size_t mesh, std::size_t prim);    // "primitive 0 of mesh 1"
-const Json* member(const Json& obj, const char* key);          // null if absent or not an object
+std::string place_of(const char* what, std::size_t i);       // "accessor 3"
+std::string prim_place(std::size_t mesh, std::size_t prim);  // "primitive 0 of mesh 1"
+const Json* member(const Json& obj, const char* key);        // null if absent or not an object
 const Json& array_member(const Json& root, const char* key, const std::string& file);  // [] if absent
 const Json& object_at(const Json& arr, std::size_t i, const std::string& file, const std::string& place);
 std::uint64_t uint_member(const Json& obj, const char* key, std::uint64_t def, const std::string& file,
@@ -120,8 +120,8 @@ void set_uint(Json& obj, const char* key, std::uint64_t value, std::uint64_t def
 std::string percent_decode(const std::string& uri);
 std::string percent_encode(const std::string& path);
 bool is_data_uri(const std::string& uri);
-bool has_scheme(const std::string& uri);          // "http:", "file:" … (not a drive letter)
-bool is_inside_path(const std::string& path);     // relative, without ".." segments
+bool has_scheme(const std::string& uri);                         // "http:", "file:" … (not a drive letter)
+bool is_inside_path(const std::string& path);                    // relative, without ".." segments
 const char* guess_mime(const std::vector<std::uint8_t>& bytes);  // by magic bytes; null if unknown
 // Decodes a base64 data URI; returns false if it is not base64 or malformed.
 bool decode_data_uri(const std::string& uri, std::vector<std::uint8_t>& out, std::string* prefix = nullptr);
@@ -131,12 +131,12 @@ std::string base64_encode(const std::uint8_t* data, std::size_t size);
 struct AccessorInfo {
   std::size_t index = 0;
   std::size_t count = 0;
-  int components = 0;           // 1 (SCALAR) … 16 (MAT4)
+  int components = 0;  // 1 (SCALAR) … 16 (MAT4)
   int component_type = 0;
   bool normalized = false;
-  int buffer = -1;              // base data; -1 = no bufferView (all zeros)
-  std::size_t offset = 0;       // byte offset of element 0 in the buffer
-  std::size_t stride = 0;       // bytes from one element to the next
+  int buffer = -1;         // base data; -1 = no bufferView (all zeros)
+  std::size_t offset = 0;  // byte offset of element 0 in the buffer
+  std::size_t stride = 0;  // bytes from one element to the next
   // Sparse substitution (sparse_count = 0: none).
   std::size_t sparse_count = 0;
   int sparse_index_buffer = -1, sparse_index_type = 0;
@@ -176,14 +176,14 @@ std::vector<std::uint8_t> encode_meshopt(const MeshoptView& view, const std::uin
 
 struct DracoAttribute {
   std::uint32_t unique_id = 0;
-  int type = 0;                 // draco::GeometryAttribute::Type
-  int data_type = 0;            // draco::DataType
+  int type = 0;       // draco::GeometryAttribute::Type
+  int data_type = 0;  // draco::DataType
   int components = 0;
-  std::vector<double> values;   // per point (num_points × components), raw; empty if not requested
-  int quantization_bits = 0;    // 0 = stored losslessly
-  bool octahedron = false;      // normals: octahedral quantization
-  double quantization_range = 0;  // quantization: the step is range / (2^bits - 1)
-  bool normalized = false;      // an integer attribute that stands for [0, 1] or [-1, 1]
+  std::vector<double> values;               // per point (num_points × components), raw; empty if not requested
+  int quantization_bits = 0;                // 0 = stored losslessly
+  bool octahedron = false;                  // normals: octahedral quantization
+  double quantization_range = 0;            // quantization: the step is range / (2^bits - 1)
+  bool normalized = false;                  // an integer attribute that stands for [0, 1] or [-1, 1]
   std::vector<double> quantization_origin;  // quantization: the grid's origin (one per component)
 };
 
@@ -191,7 +191,7 @@ struct DracoData {
   std::size_t num_points = 0;
   std::vector<std::uint32_t> faces;  // 3 per face, point indices
   std::vector<DracoAttribute> attributes;
-  int method = 0;                    // 0 sequential, 1 edgebreaker
+  int method = 0;  // 0 sequential, 1 edgebreaker
 };
 
 // Decodes a Draco mesh. values are filled for the attribute with unique id `values_of`

@@ -42,8 +42,9 @@ MeshoptFilter parse_filter(const std::string& s, const std::string& file, const 
   if (s == "OCTAHEDRAL") return MeshoptFilter::octahedral;
   if (s == "QUATERNION") return MeshoptFilter::quaternion;
   if (s == "EXPONENTIAL") return MeshoptFilter::exponential;
-  throw InputError(file, place, "EXT_meshopt_compression filter '" + s +
-                                    "' is not supported (NONE, OCTAHEDRAL, QUATERNION or EXPONENTIAL)");
+  throw InputError(
+      file, place,
+      "EXT_meshopt_compression filter '" + s + "' is not supported (NONE, OCTAHEDRAL, QUATERNION or EXPONENTIAL)");
 }
 
 // The extension object of bufferView v, checked: modes, strides, counts, ranges.
@@ -63,12 +64,14 @@ MeshoptView parse_view(const Asset& a, std::size_t v, const Json& bv, const Json
   if (src.kind == BufferKind::fallback)
     throw InputError(file, place, "the compressed data are in a fallback buffer, which has no data");
   if (m.source_offset > src.bytes.size() || m.source_length > src.bytes.size() - m.source_offset)
-    throw InputError(file, place, "the compressed bytes " + std::to_string(m.source_offset) + ".." +
-                                      std::to_string(m.source_offset + m.source_length) + " are outside buffer " +
-                                      std::to_string(m.source) + " (" + std::to_string(src.bytes.size()) + " bytes)");
+    throw InputError(file, place,
+                     "the compressed bytes " + std::to_string(m.source_offset) + ".." +
+                         std::to_string(m.source_offset + m.source_length) + " are outside buffer " +
+                         std::to_string(m.source) + " (" + std::to_string(src.bytes.size()) + " bytes)");
   if (m.mode == MeshoptMode::attributes) {
     if (stride == 0 || stride > 256 || stride % 4 != 0)
-      throw InputError(file, place, "byteStride " + std::to_string(stride) + " of mode ATTRIBUTES is not a multiple of 4 in 4..256");
+      throw InputError(file, place,
+                       "byteStride " + std::to_string(stride) + " of mode ATTRIBUTES is not a multiple of 4 in 4..256");
   } else {
     if (stride != 2 && stride != 4)
       throw InputError(file, place, "byteStride " + std::to_string(stride) + " of an index mode is not 2 or 4");
@@ -82,17 +85,20 @@ MeshoptView parse_view(const Asset& a, std::size_t v, const Json& bv, const Json
   // Before any allocation: what the compressed bytes can hold at most.
   const std::uint64_t per_byte = m.mode == MeshoptMode::attributes ? 64 : m.mode == MeshoptMode::triangles ? 12 : 4;
   if (count > (per_byte * m.source_length + 256) / stride)
-    throw InputError(file, place, "count " + std::to_string(count) + " of " + std::to_string(stride) +
-                                      "-byte elements cannot come from " + std::to_string(m.source_length) +
-                                      " compressed bytes");
+    throw InputError(file, place,
+                     "count " + std::to_string(count) + " of " + std::to_string(stride) +
+                         "-byte elements cannot come from " + std::to_string(m.source_length) + " compressed bytes");
   m.count = std::size_t(count);
   m.stride = std::size_t(stride);
   m.target = required_index(bv, "buffer", a.buffers.size(), "buffer", file, place);
   m.target_offset = std::size_t(std::min<std::uint64_t>(uint_member(bv, "byteOffset", 0, file, place), 1ull << 40));
   const std::uint64_t length = required_uint(bv, "byteLength", file, place);
   if (length != m.size())
-    throw InputError(file, place, "byteLength " + std::to_string(length) + " is not count × byteStride of the "
-                                      "EXT_meshopt_compression data (" + std::to_string(m.size()) + ")");
+    throw InputError(file, place,
+                     "byteLength " + std::to_string(length) +
+                         " is not count × byteStride of the "
+                         "EXT_meshopt_compression data (" +
+                         std::to_string(m.size()) + ")");
   return m;
 }
 
@@ -109,11 +115,13 @@ void size_fallback_buffers(Asset& a) {
     if (buf.kind != BufferKind::fallback) continue;
     const std::uint64_t declared = uint_member(a.json["buffers"][b], "byteLength", 0, a.name, place_of("buffer", b));
     if (end[b] > declared)
-      throw InputError(a.name, place_of("buffer", b), "its bufferViews end at byte " + std::to_string(end[b]) +
-                                                          ", past its byteLength " + std::to_string(declared));
+      throw InputError(a.name, place_of("buffer", b),
+                       "its bufferViews end at byte " + std::to_string(end[b]) + ", past its byteLength " +
+                           std::to_string(declared));
     if (end[b] > 2 * filled[b] + 65536)
-      throw InputError(a.name, place_of("buffer", b), "its bufferViews end at byte " + std::to_string(end[b]) +
-                                                          " but fill only " + std::to_string(filled[b]));
+      throw InputError(
+          a.name, place_of("buffer", b),
+          "its bufferViews end at byte " + std::to_string(end[b]) + " but fill only " + std::to_string(filled[b]));
     buf.bytes.assign(end[b], 0);
   }
   for (const MeshoptView& m : a.meshopt) {
@@ -131,8 +139,9 @@ void check_plain_views(const Asset& a) {
     const std::uint64_t b = uint_member(views[v], "buffer", 0, a.name, place_of("bufferView", v));
     if (b < a.buffers.size() && a.buffers[std::size_t(b)].kind == BufferKind::fallback)
       throw InputError(a.name, place_of("bufferView", v),
-                       "refers to buffer " + std::to_string(b) + ", a fallback buffer of EXT_meshopt_compression "
-                       "that has no data, without being compressed itself");
+                       "refers to buffer " + std::to_string(b) +
+                           ", a fallback buffer of EXT_meshopt_compression "
+                           "that has no data, without being compressed itself");
   }
 }
 
@@ -155,7 +164,11 @@ int filter_bits(const MeshoptView& m, const std::uint8_t* raw) {
     if (m.filter == MeshoptFilter::octahedral) {
       std::int32_t z = 0;
       if (m.stride == 4) z = std::int8_t(p[2]);
-      else { std::int16_t s; std::memcpy(&s, p + 4, 2); z = s; }
+      else {
+        std::int16_t s;
+        std::memcpy(&s, p + 4, 2);
+        z = s;
+      }
       bits = std::max(bits, bit_length(std::uint32_t(z < 0 ? -z : z)) + 1);
     } else if (m.filter == MeshoptFilter::quaternion) {
       std::int16_t s;
@@ -191,15 +204,17 @@ void decode_view(Asset& a, MeshoptView& m) {
   int rc = 0;
   if (m.mode == MeshoptMode::attributes) {
     if (m.source_length > 0 && src[0] != 0xA0)
-      throw InputError(a.name, place, "meshopt vertex data of version " + std::to_string(m.source_length ? src[0] & 15 : 0) +
-                                          " cannot be decoded (the meshoptimizer library decodes version 0)");
+      throw InputError(a.name, place,
+                       "meshopt vertex data of version " + std::to_string(m.source_length ? src[0] & 15 : 0) +
+                           " cannot be decoded (the meshoptimizer library decodes version 0)");
     rc = meshopt_decodeVertexBuffer(out.data(), m.count, m.stride, src, m.source_length);
   } else if (m.mode == MeshoptMode::triangles) {
     rc = meshopt_decodeIndexBuffer(out.data(), m.count, m.stride, src, m.source_length);
   } else {
     rc = meshopt_decodeIndexSequence(out.data(), m.count, m.stride, src, m.source_length);
   }
-  if (rc != 0) throw InputError(a.name, place, "corrupt EXT_meshopt_compression data (decoder error " + std::to_string(rc) + ")");
+  if (rc != 0)
+    throw InputError(a.name, place, "corrupt EXT_meshopt_compression data (decoder error " + std::to_string(rc) + ")");
   if (m.filter != MeshoptFilter::none) m.filter_bits = filter_bits(m, out.data());
   if (m.filter == MeshoptFilter::exponential) m.shared_exponent = shared_exponent(m, out.data());
   switch (m.filter) {
@@ -220,7 +235,8 @@ void decode_meshopt(Asset& a) {
     const Json& bv = object_at(views, v, a.name, place_of("bufferView", v));
     const Json* ext = meshopt_extension(bv);
     if (!ext) continue;
-    if (!ext->is_object()) throw InputError(a.name, place_of("bufferView", v), "EXT_meshopt_compression is not an object");
+    if (!ext->is_object())
+      throw InputError(a.name, place_of("bufferView", v), "EXT_meshopt_compression is not an object");
     a.meshopt.push_back(parse_view(a, v, bv, *ext));
   }
   // 2. Room for the decoded bytes, then 3. the decoding itself.
@@ -237,16 +253,16 @@ std::vector<std::uint8_t> encode_meshopt(const MeshoptView& m, const std::uint8_
     std::vector<float> values(m.size() / 4);
     if (m.size()) std::memcpy(values.data(), data, m.size());
     for (float f : values)
-      if (!std::isfinite(f)) throw OutputError(file, place, "a value is not finite and cannot be stored with the EXPONENTIAL filter");
+      if (!std::isfinite(f))
+        throw OutputError(file, place, "a value is not finite and cannot be stored with the EXPONENTIAL filter");
     // The input's exponent sharing: one per element, or one per component.
     const int bits = std::max(m.filter_bits, 1);
-    if (m.shared_exponent)
-      meshopt_encodeFilterExp(filtered.data(), m.count, m.stride, bits, values.data());
-    else
-      meshopt_encodeFilterExp(filtered.data(), m.size() / 4, 4, bits, values.data());
+    if (m.shared_exponent) meshopt_encodeFilterExp(filtered.data(), m.count, m.stride, bits, values.data());
+    else meshopt_encodeFilterExp(filtered.data(), m.size() / 4, 4, bits, values.data());
   } else if (m.filter != MeshoptFilter::none) {
-    throw OutputError(file, place, "changed data under the OCTAHEDRAL or QUATERNION filter (unit vectors) cannot be "
-                                   "re-encoded as positions");
+    throw OutputError(file, place,
+                      "changed data under the OCTAHEDRAL or QUATERNION filter (unit vectors) cannot be "
+                      "re-encoded as positions");
   }
   // 2. The codec of the view's mode.
   std::vector<std::uint8_t> out;
@@ -257,8 +273,11 @@ std::vector<std::uint8_t> encode_meshopt(const MeshoptView& m, const std::uint8_
   } else {
     std::vector<unsigned int> idx(m.count);
     for (std::size_t i = 0; i < m.count; ++i) {
-      if (m.stride == 2) { std::uint16_t s; std::memcpy(&s, &filtered[2 * i], 2); idx[i] = s; }
-      else std::memcpy(&idx[i], &filtered[4 * i], 4);
+      if (m.stride == 2) {
+        std::uint16_t s;
+        std::memcpy(&s, &filtered[2 * i], 2);
+        idx[i] = s;
+      } else std::memcpy(&idx[i], &filtered[4 * i], 4);
     }
     const std::size_t vertices = idx.empty() ? 0 : std::size_t(*std::max_element(idx.begin(), idx.end())) + 1;
     if (m.mode == MeshoptMode::triangles) {

@@ -26,7 +26,7 @@ using gltf::Json;
 
 struct Prim {
   std::size_t mesh = 0, prim = 0;
-  std::size_t position = 0;  // POSITION accessor
+  std::size_t position = 0;          // POSITION accessor
   std::size_t first = 0, count = 0;  // its source block
   long draco_view = -1;
   std::size_t face_begin = 0, face_end = 0;  // its faces in doc.mesh
@@ -42,7 +42,7 @@ struct Scan {
   std::vector<std::uint32_t> prim_of_face;
   std::vector<std::uint32_t> ordinal_of_face;  // per doc.mesh face: its ordinal in its primitive
   std::size_t num_sources = 0;                 // source vertices of the document
-  std::map<long, gltf::DracoData> draco;    // decoded payloads, every attribute
+  std::map<long, gltf::DracoData> draco;       // decoded payloads, every attribute
 };
 
 std::pair<const std::uint8_t*, std::size_t> view_bytes(const Asset& a, std::size_t v, const std::string& file) {
@@ -84,7 +84,8 @@ Scan scan(const Document& doc, const Asset& a) {
       t.position = gltf::required_index(*attrs, "POSITION", accessors.size(), "accessor", file, gltf::prim_place(m, p));
       long indices = -1;
       if (gltf::member(prim, "indices"))
-        indices = long(gltf::required_index(prim, "indices", accessors.size(), "accessor", file, gltf::prim_place(m, p)));
+        indices =
+            long(gltf::required_index(prim, "indices", accessors.size(), "accessor", file, gltf::prim_place(m, p)));
       if (const Json* d = draco_of(prim))
         t.draco_view = long(gltf::uint_member(*d, "bufferView", 0, file, gltf::prim_place(m, p)));
       block[t.position] = 0;
@@ -303,7 +304,8 @@ std::vector<std::uint32_t> kept_vertices(const Rewrite& r, std::size_t num_sourc
 // read-back welds as the input did: dropping them would open rings the weld saw closed).
 std::vector<std::vector<std::uint32_t>> faces_by_primitive(const Scan& sc, const Rewrite& r, std::size_t num_sources) {
   std::vector<std::vector<std::uint32_t>> new_faces(sc.prims.size());
-  for (std::size_t f = 0; f < r.num_faces(); ++f) new_faces[sc.prim_of_face[r.face_origin[f]]].push_back(std::uint32_t(f));
+  for (std::size_t f = 0; f < r.num_faces(); ++f)
+    new_faces[sc.prim_of_face[r.face_origin[f]]].push_back(std::uint32_t(f));
   std::vector<std::uint32_t> kept;
   for (const Prim& p : sc.prims)
     if (!p.left_out.empty() && kept.empty()) kept = kept_vertices(r, num_sources);
@@ -321,7 +323,8 @@ std::vector<std::vector<std::uint32_t>> faces_by_primitive(const Scan& sc, const
     };
     for (std::uint32_t f : new_faces[pi]) {
       left_out_before(sc.ordinal_of_face[r.face_origin[f]]);
-      out.insert(out.end(), {r.faces[3 * std::size_t(f)], r.faces[3 * std::size_t(f) + 1], r.faces[3 * std::size_t(f) + 2]});
+      out.insert(out.end(),
+                 {r.faces[3 * std::size_t(f)], r.faces[3 * std::size_t(f) + 1], r.faces[3 * std::size_t(f) + 2]});
     }
     left_out_before(0xFFFFFFFFu);
   }
@@ -353,10 +356,10 @@ struct Group {
   const Rewrite& r;
   const Prim& p;
   std::string file, place;
-  Json prim0;                         // a copy of the first primitive, as it was
+  Json prim0;  // a copy of the first primitive, as it was
   bool draco = false;
   std::vector<std::uint32_t> verts;
-  std::vector<double> weight_sum;     // per old vertex, over every WEIGHTS_n set
+  std::vector<double> weight_sum;  // per old vertex, over every WEIGHTS_n set
 
   // The old vertex (relative to p.first) with the largest weight in new vertex v.
   std::size_t dominant(std::uint32_t v) const {
@@ -402,7 +405,8 @@ std::vector<double> skin_weight_sums(const Group& g) {
       const Values w = old_values(g.a, g.sc, g.p, g.prim0, it.key(), it.value().get<std::size_t>(), g.draco, g.file);
       if (w.components <= 0) continue;
       for (std::size_t e = 0; e < g.p.count; ++e)
-        for (std::size_t c = 0; c < std::size_t(w.components); ++c) weight_sum[e] += w.v[e * std::size_t(w.components) + c];
+        for (std::size_t c = 0; c < std::size_t(w.components); ++c)
+          weight_sum[e] += w.v[e * std::size_t(w.components) + c];
     }
   return weight_sum;
 }
@@ -422,7 +426,8 @@ double quantize_position(double x, int t, bool normalized) {
 // The new positions with their min and max (required for POSITION): as 32-bit floats, or in the
 // input accessor's integer type when it had one (KHR_mesh_quantization, also under Draco), so
 // that a quantized asset stays quantized; elements padded to 4 bytes (*stride then set).
-Json position_accessor(const Group& g, std::vector<std::uint8_t>& bytes, std::size_t& stride, const std::string& aplace) {
+Json position_accessor(const Group& g, std::vector<std::uint8_t>& bytes, std::size_t& stride,
+                       const std::string& aplace) {
   const std::string place = gltf::place_of("accessor", g.p.position);
   const Json& old = gltf::object_at(gltf::array_member(g.a.json, "accessors", g.file), g.p.position, g.file, place);
   const int t = int(gltf::required_uint(old, "componentType", g.file, place));
@@ -465,7 +470,8 @@ void blend_value(const Group& g, const Values& old, const std::string& name, boo
   const Rewrite& r = g.r;
   std::fill(val.begin(), val.end(), 0.0);
   for (std::size_t k = r.offsets[v]; k < r.offsets[v + 1]; ++k)
-    for (std::size_t c = 0; c < nc; ++c) val[c] += r.weights[k] * old.v[(std::size_t(r.sources[k]) - g.p.first) * nc + c];
+    for (std::size_t c = 0; c < nc; ++c)
+      val[c] += r.weights[k] * old.v[(std::size_t(r.sources[k]) - g.p.first) * nc + c];
   if (target || (name != "NORMAL" && name != "TANGENT") || nc < 3) return;
   double len = std::sqrt(val[0] * val[0] + val[1] * val[1] + val[2] * val[2]);
   if (!(len > 1e-6)) {  // opposite normals cancel (a Loop vertex at a cube corner): take the dominant one
@@ -543,8 +549,18 @@ std::vector<double> values_of_bytes(const std::vector<std::uint8_t>& bytes, int 
         case gltf::kUnsignedByte: v[e * nc + c] = q[0]; break;
         case gltf::kShort: v[e * nc + c] = double(std::int16_t(std::uint16_t(q[0] | q[1] << 8))); break;
         case gltf::kUnsignedShort: v[e * nc + c] = double(std::uint16_t(q[0] | q[1] << 8)); break;
-        case gltf::kFloat: { float f; std::memcpy(&f, q, 4); v[e * nc + c] = f; break; }
-        default: { std::uint32_t u; std::memcpy(&u, q, 4); v[e * nc + c] = u; break; }
+        case gltf::kFloat: {
+          float f;
+          std::memcpy(&f, q, 4);
+          v[e * nc + c] = f;
+          break;
+        }
+        default: {
+          std::uint32_t u;
+          std::memcpy(&u, q, 4);
+          v[e * nc + c] = u;
+          break;
+        }
       }
     }
   return v;
@@ -580,7 +596,8 @@ Json rebuild_set(const Group& g, Out& out, const Json& set, bool from_draco, boo
   for (auto it = set.begin(); it != set.end(); ++it) {
     const std::string name = it.key();
     const std::string aplace = g.place + " " + name;
-    if (!it.value().is_number_unsigned()) throw InputError(g.file, g.place, "attribute " + name + " is not an accessor index");
+    if (!it.value().is_number_unsigned())
+      throw InputError(g.file, g.place, "attribute " + name + " is not an accessor index");
     const std::size_t acc_index = it.value().get<std::size_t>();
     if (acc_index >= out.json["accessors"].size())
       throw InputError(g.file, g.place, "attribute " + name + " does not exist");
@@ -656,8 +673,8 @@ void rewrite_draco_primitive(Out& out, Json& prim, const Group& g, const std::ve
   prim["indices"] = out.add_accessor(ia);
   prim.erase("mode");
   prim["extensions"]["KHR_draco_mesh_compression"]["bufferView"] = out.add_view(payload, 0);
-  const std::uint64_t pid = gltf::required_uint(prim["extensions"]["KHR_draco_mesh_compression"]["attributes"],
-                                                "POSITION", g.file, g.place);
+  const std::uint64_t pid =
+      gltf::required_uint(prim["extensions"]["KHR_draco_mesh_compression"]["attributes"], "POSITION", g.file, g.place);
   for (const gltf::DracoAttribute& d : decoded.attributes)
     if (d.unique_id == pid && d.components == 3 && !d.values.empty()) {
       std::vector<double> lo(d.values.begin(), d.values.begin() + 3), hi = lo;
@@ -695,7 +712,8 @@ std::set<std::pair<std::size_t, std::size_t>> rebuild_primitives(const Asset& a,
     for (std::size_t pi : group) {
       if (tris_of[pi].empty()) continue;
       Json& prim = out.json["meshes"][sc.prims[pi].mesh]["primitives"][sc.prims[pi].prim];
-      if (g.draco) rewrite_draco_primitive(out, prim, g, tris_of[pi], local, attributes, targets, draco, group.size() > 1);
+      if (g.draco)
+        rewrite_draco_primitive(out, prim, g, tris_of[pi], local, attributes, targets, draco, group.size() > 1);
       else rewrite_primitive(out, prim, g, tris_of[pi], local, attributes, targets);
     }
     for (std::uint32_t v : g.verts) local[v] = 0xFFFFFFFFu;

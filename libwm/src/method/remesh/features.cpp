@@ -70,7 +70,8 @@ void classify_edges(const Mesh& m, const std::vector<std::uint32_t>& sf, double 
     }
     const std::uint32_t c0 = cs[0], c1 = cs[1];
     if (m.faces[c0] == m.faces[c1]) {
-      mark_unusable(out, a, "inconsistently oriented faces " + std::to_string(c0 / 3) + " and " + std::to_string(c1 / 3));
+      mark_unusable(out, a,
+                    "inconsistently oriented faces " + std::to_string(c0 / 3) + " and " + std::to_string(c1 / 3));
       continue;
     }
     // c0 runs p→q, c1 runs q→p: the same source copies on both sides, or a seam.

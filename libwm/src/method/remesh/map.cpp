@@ -77,8 +77,8 @@ SurfacePoint map_to_input(const Simplified& s, SurfacePoint p) {
     for (std::uint32_t j = 0; j < c.num_old; ++j) {
       const std::uint32_t g = s.records.old_faces[c.first_old + j];
       const auto& o = s.faces[g];
-      const Bary b = barycentric_2d(point_uv(s.records, c, o[0]), point_uv(s.records, c, o[1]),
-                                    point_uv(s.records, c, o[2]), q);
+      const Bary b =
+          barycentric_2d(point_uv(s.records, c, o[0]), point_uv(s.records, c, o[1]), point_uv(s.records, c, o[2]), q);
       const double score = std::min({b[0], b[1], b[2]});
       if (score > best_score) best_score = score, best.face = g, best.bary = b;
     }
@@ -119,9 +119,12 @@ std::vector<SurfacePoint> place_vertices(const Simplified& s, const std::vector<
     frozen[v] = zeros >= 2 || (zeros == 1 && s.features.count(edge_key(t[(zero + 1) % 3], t[(zero + 2) % 3])));
   }
   // Step 4: every point back to the input, independently (any thread count, same result).
-  parallel_for(nv, [&](std::size_t v) {
-    if (seen[v]) pts[v] = map_to_input(s, pts[v]);
-  }, 256);
+  parallel_for(
+      nv,
+      [&](std::size_t v) {
+        if (seen[v]) pts[v] = map_to_input(s, pts[v]);
+      },
+      256);
   return pts;
 }
 

@@ -25,20 +25,19 @@ inline std::uint64_t edge_key(std::uint32_t a, std::uint32_t b) {
 
 // Step 1's result: what the simplification must respect.
 struct Features {
-  std::vector<std::uint32_t> chart;            // per input face: faces joined across non-feature edges
-  std::unordered_set<std::uint64_t> edges;     // feature edges (edge_key of welded vertices)
-  std::vector<std::uint8_t> count;             // per vertex: feature edges at it; 255 = never removed
-  std::vector<std::uint8_t> boundary;          // per vertex: on a boundary edge
-  std::vector<std::uint32_t> component;        // per vertex (vertex_components), kNone if unused
+  std::vector<std::uint32_t> chart;         // per input face: faces joined across non-feature edges
+  std::unordered_set<std::uint64_t> edges;  // feature edges (edge_key of welded vertices)
+  std::vector<std::uint8_t> count;          // per vertex: feature edges at it; 255 = never removed
+  std::vector<std::uint8_t> boundary;       // per vertex: on a boundary edge
+  std::vector<std::uint32_t> component;     // per vertex (vertex_components), kNone if unused
   std::uint32_t num_components = 0;
-  std::vector<std::string> unusable;           // per component: why it cannot be remeshed, or ""
-  std::vector<std::size_t> component_faces;    // per component
+  std::vector<std::string> unusable;         // per component: why it cannot be remeshed, or ""
+  std::vector<std::size_t> component_faces;  // per component
 };
 
 // The source copy of each face corner differs across a seam; `source_faces` gives them
 // (3 per face of `mesh`). feature_angle_degrees ≤ 0 or ≥ 180: no dihedral features.
-Features find_features(const Mesh& mesh, const std::vector<std::uint32_t>& source_faces,
-                       double feature_angle_degrees);
+Features find_features(const Mesh& mesh, const std::vector<std::uint32_t>& source_faces, double feature_angle_degrees);
 
 // One recorded collapse: the removed vertex (at the origin) and its ring, flattened; the faces
 // it removed and the contiguous range of faces it created.
@@ -49,8 +48,8 @@ struct Collapse {
 };
 
 struct Records {
-  std::vector<std::uint32_t> vertex;           // per point: welded vertex
-  std::vector<double> uv;                      // per point: 2 coordinates in the flattened ring
+  std::vector<std::uint32_t> vertex;  // per point: welded vertex
+  std::vector<double> uv;             // per point: 2 coordinates in the flattened ring
   std::vector<std::uint32_t> old_faces;
   std::vector<Collapse> collapses;
 };
@@ -63,9 +62,9 @@ struct Simplified {
   std::vector<std::uint32_t> chart;                 // per face
   std::vector<char> alive;
   Records records;
-  std::vector<std::size_t> component_faces;         // alive faces per component at the end
-  std::vector<std::size_t> collapses;               // per component
-  std::unordered_set<std::uint64_t> features;       // feature edges of the alive faces at the end
+  std::vector<std::size_t> component_faces;    // alive faces per component at the end
+  std::vector<std::size_t> collapses;          // per component
+  std::unordered_set<std::uint64_t> features;  // feature edges of the alive faces at the end
 };
 
 // Collapses vertices of each component until its alive face count is at most target[c] or no

@@ -87,8 +87,9 @@ void judge_bases(const Features& f, const Simplified& s, const std::vector<std::
 }
 
 // The base mesh of the remeshed components: alive faces in id order, vertices compacted.
-Mesh base_mesh(const Mesh& in, const Features& f, const Simplified& s, const std::vector<RemeshComponentReport>& reports,
-               std::vector<std::uint32_t>& base_face_ids, std::vector<std::uint32_t>& base_vertex_of) {
+Mesh base_mesh(const Mesh& in, const Features& f, const Simplified& s,
+               const std::vector<RemeshComponentReport>& reports, std::vector<std::uint32_t>& base_face_ids,
+               std::vector<std::uint32_t>& base_vertex_of) {
   Mesh b;
   std::vector<std::uint32_t> index(in.num_vertices(), kNone);
   for (std::size_t id = 0; id < s.faces.size(); ++id) {
@@ -136,7 +137,8 @@ std::uint32_t face_in_chart(const Mesh& m, const Features& f, const Incidence& i
     for (std::size_t q = 0; q < 3; ++q) {
       if (p.bary[q] == 0) continue;
       const std::uint32_t x = m.faces[3 * std::size_t(p.face) + q];
-      all = all && (m.faces[3 * std::size_t(g)] == x || m.faces[3 * std::size_t(g) + 1] == x || m.faces[3 * std::size_t(g) + 2] == x);
+      all = all && (m.faces[3 * std::size_t(g)] == x || m.faces[3 * std::size_t(g) + 1] == x ||
+                    m.faces[3 * std::size_t(g) + 2] == x);
     }
     if (all) return g;
   }
@@ -169,7 +171,8 @@ Built build_rewrite(const Document& doc, const Features& f, const Simplified& s,
   for (std::size_t v = 0; v < split.num_vertices(); ++v)
     for (std::size_t d = 0; d < 3; ++d) {
       double x = 0;
-      for (std::size_t q = 0; q < 3; ++q) x += pts[v].bary[q] * m.positions[3 * std::size_t(m.faces[3 * std::size_t(pts[v].face) + q]) + d];
+      for (std::size_t q = 0; q < 3; ++q)
+        x += pts[v].bary[q] * m.positions[3 * std::size_t(m.faces[3 * std::size_t(pts[v].face) + q]) + d];
       out.mesh.positions[3 * v + d] = x;
     }
   out.mesh.faces = split.faces;
@@ -243,7 +246,8 @@ RemeshResult remesh_rewrite(const Document& doc, const RemeshOptions& o) {
   judge_bases(f, s, target, res.components, o.levels);
   if (res.remeshed_components() == 0) {
     std::string why = f.num_components ? "" : "no faces";
-    for (const auto& c : res.components) why += (why.empty() ? "" : "; ") + ("component " + std::to_string(c.component) + ": " + c.reason);
+    for (const auto& c : res.components)
+      why += (why.empty() ? "" : "; ") + ("component " + std::to_string(c.component) + ": " + c.reason);
     throw InputError(doc.name, "", "nothing could be remeshed: " + why);
   }
   std::vector<std::uint32_t> base_face_ids, base_vertex_of;
@@ -268,7 +272,9 @@ namespace {
 
 using V3 = std::array<double, 3>;
 V3 sub3(const double* a, const double* b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-V3 cross3(const V3& a, const V3& b) { return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]}; }
+V3 cross3(const V3& a, const V3& b) {
+  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+}
 double dot3(const V3& a, const V3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
 // Area-weighted vertex normals of the welded input.

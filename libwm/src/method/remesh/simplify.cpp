@@ -80,7 +80,6 @@ struct PlanePoint {
   std::uint32_t vertex = 0;
 };
 
-
 // Barycentric coordinates of q in the 2D triangle abc (not clamped).
 std::array<double, 3> barycentric_2d(const double* a, const double* b, const double* c, const double* q) {
   const double d = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
@@ -123,7 +122,7 @@ private:
   std::vector<std::uint32_t> stamp_;
   std::vector<char> removed_;
   std::unordered_set<std::uint64_t> feature_;
-  double length_weight_ = 0;  // size term of the cost (per unit length⁴)
+  double length_weight_ = 0;                                       // size term of the cost (per unit length⁴)
   using Entry = std::tuple<double, std::uint32_t, std::uint32_t>;  // cost, vertex, stamp
   std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> queue_;
 };
@@ -162,8 +161,7 @@ bool Collapser::ring_of(std::uint32_t v, Ring& r) const {
 // z^a: ring vertex k at ρ_k^a·e^{iφ_k}, φ the cumulative angle at v scaled so that a full ring
 // spans 2π; with a feature path through v (ring positions feature_a and feature_b, or the two
 // ends of an open ring) each side is scaled to π separately, so the path becomes a straight line.
-bool Collapser::flatten(std::uint32_t v, const Ring& r, std::size_t fa, std::size_t fb,
-                        std::vector<double>& uv) const {
+bool Collapser::flatten(std::uint32_t v, const Ring& r, std::size_t fa, std::size_t fb, std::vector<double>& uv) const {
   const std::size_t n = r.ring.size(), ne = r.num_edges();
   const Vec3 pv = p(v);
   std::vector<double> angle(ne), len(n);
@@ -212,7 +210,9 @@ bool Collapser::flatten(std::uint32_t v, const Ring& r, std::size_t fa, std::siz
 
 double triangle_quality_2d(const double* a, const double* b, const double* c) {
   const double area2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
-  auto sq = [](const double* x, const double* y) { return (x[0] - y[0]) * (x[0] - y[0]) + (x[1] - y[1]) * (x[1] - y[1]); };
+  auto sq = [](const double* x, const double* y) {
+    return (x[0] - y[0]) * (x[0] - y[0]) + (x[1] - y[1]) * (x[1] - y[1]);
+  };
   const double s = sq(a, b) + sq(b, c) + sq(c, a);
   return s > 0 ? 2 * std::sqrt(3.0) * area2 / s : -1;  // 1 for equilateral, ≤ 0 folded
 }
@@ -442,7 +442,8 @@ void Collapser::apply(std::uint32_t v, const Ring& r, const Candidate& c) {
     for (std::uint32_t x : s_.faces.back()) vfaces_[x].push_back(nf);
   }
   rec.num_new = std::uint32_t(s_.faces.size()) - rec.first_new;
-  for (std::size_t k = 0; k < pts.size(); ++k) inside_[face_of_edge[place[k].first]].push_back({pts[k].vertex, place[k].second});
+  for (std::size_t k = 0; k < pts.size(); ++k)
+    inside_[face_of_edge[place[k].first]].push_back({pts[k].vertex, place[k].second});
   s_.records.collapses.push_back(rec);
   // A feature path through v now runs straight from u to its other neighbour on the path.
   if (f_.count[v] == 2 || !r.closed) {

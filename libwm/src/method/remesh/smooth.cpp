@@ -85,7 +85,8 @@ Csr vertex_faces(const Mesh& m) {
 Vec3 position(const Mesh& m, const SurfacePoint& p) {
   Vec3 x{0, 0, 0};
   for (std::size_t q = 0; q < 3; ++q)
-    for (std::size_t d = 0; d < 3; ++d) x[d] += p.bary[q] * m.positions[3 * std::size_t(m.faces[3 * std::size_t(p.face) + q]) + d];
+    for (std::size_t d = 0; d < 3; ++d)
+      x[d] += p.bary[q] * m.positions[3 * std::size_t(m.faces[3 * std::size_t(p.face) + q]) + d];
   return x;
 }
 
@@ -171,7 +172,8 @@ void smooth_on_surface(const Mesh& mesh, const Features& features, const Mesh& s
   std::vector<Vec3> pos(nv);
   std::vector<SurfacePoint> next = points;
   for (int it = 0; it < iterations; ++it) {
-    parallel_for(nv, [&](std::size_t v) { pos[v] = position(mesh, points[v]); }, 1024);
+    parallel_for(
+        nv, [&](std::size_t v) { pos[v] = position(mesh, points[v]); }, 1024);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 512), [&](const tbb::blocked_range<std::size_t>& r) {
       std::vector<std::uint32_t> cand;
       for (std::size_t v = r.begin(); v != r.end(); ++v)
